@@ -25,10 +25,16 @@ pub use transport::{
     Error, Filter, OpenOptions, Received, TimestampSource, Transport, TransportStats,
 };
 
+/// Whether a bus name is the userspace virtual bus (`vbus:NAME`), which no
+/// real sled is on; anything else is a SocketCAN interface.
+pub fn is_virtual(spec: &str) -> bool {
+    spec.starts_with("vbus:")
+}
+
 /// Opens a bus by name: `vbus:NAME[?settings]` is the virtual bus, anything
 /// else a SocketCAN interface.
 pub fn open(spec: &str, opts: &OpenOptions) -> Result<Box<dyn Transport>, Error> {
-    if spec.starts_with("vbus:") {
+    if is_virtual(spec) {
         let s = vbus::VbusSpec::parse(spec)?;
         let bus = vbus::Vbus::open(&s.name, s.config)?;
         let opts = OpenOptions {

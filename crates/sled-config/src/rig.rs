@@ -6,7 +6,8 @@
 //! [rig]       name, description
 //! [can]       interface ("can0", "vcan0" or "vbus:NAME"), mode ("classic"|"fd"),
 //!             bitrate, data_bitrate (FD only)
-//! [control]   rate (1 kHz), arm_window (30 s), pre_shot_hold (500 ms)
+//! [control]   rate (1 kHz), arm_window (30 s), pre_shot_hold (500 ms),
+//!             late_tick (1 ms), max_late_fraction (1 %): the pre-shot timer check
 //! [nodes.X]   kind ("host"|"sled"|"daq"), id (1-127), heartbeat,
 //!             heartbeat_timeout (3 periods), inputs and sample_rate (DAQ),
 //!             sample_rate (sled; the control rate if absent)
@@ -109,6 +110,13 @@ pub struct ControlConfig {
     pub arm_window_s: f64,
     /// Time at rest before the pulse, s (default 0.5 s).
     pub pre_shot_hold_s: f64,
+    /// The pre-shot timer check: a control tick that wakes later than this
+    /// after its deadline is late, s (default 1 ms).
+    pub late_tick_s: f64,
+    /// The pre-shot timer check: the largest fraction of late ticks with
+    /// which a real interface may still be armed (default 1 %; the mock rig
+    /// only warns).
+    pub max_late_fraction: f64,
 }
 
 /// The `[sled]` section: the sled's limits, SI.
@@ -287,6 +295,8 @@ fn parse_control(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> Option<ControlC
             rate_hz: 1000.0,
             arm_window_s: 30.0,
             pre_shot_hold_s: 0.5,
+            late_tick_s: 1e-3,
+            max_late_fraction: 0.01,
         });
     };
     let rate = t.quantity_or(ctx, "rate", &e(Dimension::FREQUENCY), 1000.0);
@@ -301,11 +311,21 @@ fn parse_control(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> Option<ControlC
     if let Some(h) = &hold {
         check_range(ctx, &t.field("pre_shot_hold"), h, 0.0, 10.0, "s", "");
     }
+    let late = t.quantity_or(ctx, "late_tick", &e(Dimension::TIME), 1e-3);
+    if let Some(l) = &late {
+        check_range(ctx, &t.field("late_tick"), l, 1e-5, 0.1, "s", "");
+    }
+    let fraction = t.quantity_or(ctx, "max_late_fraction", &e(Dimension::NONE), 0.01);
+    if let Some(f) = &fraction {
+        check_range(ctx, &t.field("max_late_fraction"), f, 0.0, 1.0, "", "");
+    }
     t.finish(ctx);
     Some(ControlConfig {
         rate_hz: rate?.value,
         arm_window_s: arm?.value,
         pre_shot_hold_s: hold?.value,
+        late_tick_s: late?.value,
+        max_late_fraction: fraction?.value,
     })
 }
 

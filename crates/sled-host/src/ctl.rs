@@ -82,6 +82,9 @@ pub struct CtlConfig {
     pub rest_velocity_mps: f64,
     /// Feedback is applied only during the pulse (hold end to brake start).
     pub feedback: bool,
+    /// A tick that wakes later than this after its deadline counts as late
+    /// (`Live::late_ticks`, read by the pre-shot timer check).
+    pub late_tick_ns: u64,
 }
 
 impl CtlConfig {
@@ -113,6 +116,7 @@ impl CtlConfig {
             rest_timeout_ns: 3_000_000_000,
             rest_velocity_mps: 0.02,
             feedback: true,
+            late_tick_ns: 1_000_000,
         }
     }
 }
@@ -567,6 +571,16 @@ impl Controller {
         }
     }
 
+    /// The lowest input of DAQ node `node` that reached its range since the
+    /// last tick and is mapped to a channel of the shot, if any.
+    fn saturated_used_input(&self, node: usize) -> Option<usize> {
+        let sat = self.daq_saturated.get(node).copied().unwrap_or(0);
+        let map = self.cfg.input_channel.get(node)?;
+        (0..u8::BITS as usize)
+            .filter(|&input| sat & (1 << input) != 0)
+            .find(|&input| map.get(input).copied().flatten().is_some())
+    }
+
     fn fly(&mut self, tick: u64, now: u64, out: &mut Outbox) {
         let Phase::Flying {
             fire_tick,
@@ -688,19 +702,11 @@ impl Controller {
             }
         }
         for node in 0..self.daq_saturated.len() {
-            let sat = self.daq_saturated[node];
-            if sat != 0 {
-                let input = sat.trailing_zeros() as usize;
-                let used = self
-                    .cfg
-                    .input_channel
-                    .get(node)
-                    .and_then(|m| m.get(input).copied().flatten())
-                    .is_some();
-                if used {
-                    self.self_abort(CtlAbort::SaturatedInput { node, input }, now, out);
-                    return;
-                }
+            // Every set bit counts: a saturated unused input must not hide
+            // a saturated used channel behind it.
+            if let Some(input) = self.saturated_used_input(node) {
+                self.self_abort(CtlAbort::SaturatedInput { node, input }, now, out);
+                return;
             }
             let faults = self.daq_faults[node];
             if faults != 0 {
@@ -858,6 +864,21 @@ fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) ->
             }
             c.on_command(cmd, wake.deadline_ns, &mut out);
         }
+        // Then the must-deliver requests, which need no room in the queue.
+        if let Some(reason) = io.live.latch.take_abort() {
+            c.on_command(CtlCommand::Abort { reason }, wake.deadline_ns, &mut out);
+        }
+        if io.live.latch.stop_requested() {
+            stopping = true;
+        }
+        // A supervisor that is gone cannot confirm anything: a shot it left
+        // armed or flying is aborted, and the thread ends.
+        if io.commands.is_abandoned() {
+            if c.shot_active() {
+                c.fault(CtlAbort::SupervisorGone, wake.deadline_ns, &mut out);
+            }
+            stopping = true;
+        }
         while let Ok(m) = io.rx.pop() {
             c.on_rx(m);
         }
@@ -914,6 +935,11 @@ fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) ->
         let work_end = rt::monotonic_ns();
         let streak = stats.record(&wake, work_end, period);
         live.overruns.store(stats.overruns(), Ordering::Relaxed);
+        let lateness = wake.lateness_ns();
+        if lateness > c.cfg.late_tick_ns {
+            live.late_ticks.fetch_add(1, Ordering::Relaxed);
+        }
+        live.max_lateness_ns.fetch_max(lateness, Ordering::Relaxed);
         if streak >= c.cfg.overrun_abort_streak {
             let mut extra = Outbox::default();
             c.fault(
@@ -1264,6 +1290,61 @@ mod tests {
         assert!(s.count(|m| matches!(m, Message::HostTimeSync(_))) >= 2);
     }
 
+    /// A shot in flight with one DAQ node whose inputs 1 and 4 are mapped
+    /// to channels 0 and 1 (inputs 0, 2, 3 unused); `saturated` arrives in
+    /// that node's heartbeat mid-pulse. Returns the abort, if any.
+    fn fly_with_saturation(saturated: u8) -> Option<CtlAbort> {
+        let mut c = config();
+        let mut map = [None; MAX_INPUTS];
+        map[1] = Some(0);
+        map[4] = Some(1);
+        c.input_channel = vec![map];
+        let mut s = Sim::new(c);
+        s.command(CtlCommand::SetBaseState(HostState::Armed));
+        s.tick();
+        s.command(CtlCommand::Fire {
+            token: 1,
+            session: 7,
+            at_ns: s.t,
+        });
+        for k in 0..60 {
+            if k == 30 {
+                s.c.on_rx(RxToCtl::DaqHeartbeat {
+                    rx_ns: s.t,
+                    node: 0,
+                    state: DaqState::Streaming,
+                    faults: 0,
+                    saturated,
+                });
+            }
+            s.tick();
+        }
+        s.events.iter().find_map(|e| match e {
+            CtlEvent::Aborted { why, .. } => Some(*why),
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn a_saturated_used_channel_aborts_even_behind_a_saturated_unused_input() {
+        // Input 0 (unused) and input 4 (channel 1) saturated together: the
+        // lowest set bit is the unused one, which must not hide input 4.
+        assert_eq!(
+            fly_with_saturation(0b1_0001),
+            Some(CtlAbort::SaturatedInput { node: 0, input: 4 })
+        );
+        assert_eq!(
+            fly_with_saturation(0b0_0010),
+            Some(CtlAbort::SaturatedInput { node: 0, input: 1 })
+        );
+    }
+
+    #[test]
+    fn saturated_unused_inputs_do_not_abort() {
+        assert_eq!(fly_with_saturation(0b0110_1101), None);
+        assert_eq!(fly_with_saturation(0), None);
+    }
+
     #[test]
     fn over_travel_aborts_at_once_and_repeats_until_the_sled_is_safe() {
         let mut c = config();
@@ -1461,6 +1542,153 @@ mod tests {
         }
         let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
         assert!(abort_on_bus, "no HOST_Abort(ControlOverrun) on the bus");
+    }
+
+    /// A control thread on a private bus with a command queue of 4, and a
+    /// listener on the bus.
+    #[allow(clippy::type_complexity)]
+    fn thread_on_bus(
+        tag: &str,
+    ) -> (
+        String,
+        Box<dyn Transport>,
+        rtrb::Producer<CtlCommand>,
+        rtrb::Consumer<CtlEvent>,
+        Arc<Live>,
+        std::thread::JoinHandle<CtlReport>,
+    ) {
+        let n = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .subsec_nanos();
+        let bus = format!("vbus:ctl-{tag}-{}-{n}", std::process::id());
+        let t: Arc<dyn Transport> =
+            Arc::from(sled_can::open(&bus, &sled_can::OpenOptions::default()).unwrap());
+        let listen = sled_can::open(&bus, &sled_can::OpenOptions::default()).unwrap();
+        let mut c = config();
+        c.watch = Vec::new();
+        let (_rx_p, rx_c) = rtrb::RingBuffer::new(16);
+        let (cmd_p, cmd_c) = rtrb::RingBuffer::new(4);
+        let (ev_p, ev_c) = rtrb::RingBuffer::new(256);
+        let live = Arc::new(Live::new(0));
+        let h = spawn(
+            Controller::new(c),
+            CtlIo {
+                transport: t,
+                rx: rx_c,
+                commands: cmd_c,
+                events: ev_p,
+                sim: None,
+                live: live.clone(),
+                record: None,
+            },
+            SpawnOptions {
+                rt: RtRequest {
+                    fifo_priority: None,
+                    lock_memory: false,
+                    cpu: None,
+                },
+                start_ns: rt::monotonic_ns(),
+            },
+        )
+        .unwrap();
+        (bus, listen, cmd_p, ev_c, live, h)
+    }
+
+    /// Joins `h`, failing the test (instead of hanging it) if the thread
+    /// does not end within 10 s.
+    fn join_within(h: std::thread::JoinHandle<CtlReport>) -> CtlReport {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(h.join());
+        });
+        rx.recv_timeout(std::time::Duration::from_secs(10))
+            .expect("the control thread did not end")
+            .unwrap()
+    }
+
+    fn aborts_on_bus(listen: &dyn Transport) -> Vec<WireReason> {
+        let mut v = Vec::new();
+        while let Ok(Some(r)) = listen.recv_timeout(std::time::Duration::ZERO) {
+            if let Ok(Message::HostAbort(a)) = Message::decode(&r.frame) {
+                v.push(a.reason);
+            }
+        }
+        v
+    }
+
+    /// The latch's stop ends the thread without a `Stop` in the queue (the
+    /// drop path must never join a thread it could not tell to stop).
+    #[test]
+    fn a_latched_stop_ends_the_thread_without_room_in_the_queue() {
+        let (bus, _listen, mut cmd_p, _ev, live, h) = thread_on_bus("latch-stop");
+        // Fill what the thread does not drain between two ticks at least
+        // once; whether or not it is full, no Stop is queued.
+        while cmd_p.push(CtlCommand::StopHeartbeat).is_ok() {}
+        live.latch.request_stop();
+        join_within(h);
+        let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
+    }
+
+    /// An abort through the latch reaches the bus even when the command
+    /// queue has no room for it.
+    #[test]
+    fn a_latched_abort_reaches_the_bus_with_the_queue_full() {
+        let (bus, listen, mut cmd_p, _ev, live, h) = thread_on_bus("latch-abort");
+        cmd_p
+            .push(CtlCommand::SetBaseState(HostState::Armed))
+            .unwrap();
+        while cmd_p.push(CtlCommand::StopHeartbeat).is_ok() {}
+        live.latch.request_abort(WireReason::Operator);
+        // Until the abort is on the bus (a stalled machine only makes it
+        // slower; 10 s is the failure, not the expectation).
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        let mut seen = Vec::new();
+        while !seen.contains(&WireReason::Operator) && std::time::Instant::now() < until {
+            if let Ok(Some(r)) = listen.recv_timeout(std::time::Duration::from_millis(50))
+                && let Ok(Message::HostAbort(a)) = Message::decode(&r.frame)
+            {
+                seen.push(a.reason);
+            }
+        }
+        live.latch.request_stop();
+        join_within(h);
+        let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
+        assert!(seen.contains(&WireReason::Operator), "{seen:?}");
+    }
+
+    /// A supervisor that is gone (its command producer dropped) ends the
+    /// thread, and an armed shot is aborted on the way out.
+    #[test]
+    fn a_dropped_supervisor_aborts_an_armed_shot_and_ends_the_thread() {
+        let (bus, listen, mut cmd_p, mut ev_c, live, h) = thread_on_bus("gone");
+        cmd_p
+            .push(CtlCommand::SetBaseState(HostState::Armed))
+            .unwrap();
+        // Until the thread has taken it (ticks, not time).
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        while live.state() != HostState::Armed && std::time::Instant::now() < until {
+            std::thread::yield_now();
+        }
+        drop(cmd_p);
+        join_within(h);
+        let mut events = Vec::new();
+        while let Ok(e) = ev_c.pop() {
+            events.push(e);
+        }
+        let aborts = aborts_on_bus(&*listen);
+        let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
+        assert!(
+            events.iter().any(|e| matches!(
+                e,
+                CtlEvent::Aborted {
+                    why: CtlAbort::SupervisorGone,
+                    ..
+                }
+            )),
+            "{events:?}"
+        );
+        assert!(aborts.contains(&WireReason::Internal), "{aborts:?}");
     }
 
     /// Records lost by a full recorder queue while a shot is armed abort it

@@ -30,6 +30,7 @@ pub mod rx;
 pub mod scenario;
 pub mod signal;
 pub mod state;
+pub mod timer_check;
 pub mod tune;
 pub mod watchdog;
 

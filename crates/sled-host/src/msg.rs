@@ -193,6 +193,9 @@ pub enum CtlAbort {
     FireNotTaken,
     /// The shot did not come to rest in time after the profile ended.
     NoRest,
+    /// The supervisor's command queue was abandoned (the supervisor is gone)
+    /// while a shot was armed or flying.
+    SupervisorGone,
 }
 
 impl CtlAbort {
@@ -214,6 +217,7 @@ impl CtlAbort {
             CtlAbort::SledWentSafe { .. } => WireReason::NodeFault,
             CtlAbort::FireNotTaken => WireReason::Internal,
             CtlAbort::NoRest => WireReason::Internal,
+            CtlAbort::SupervisorGone => WireReason::Internal,
         }
     }
 }
@@ -266,6 +270,64 @@ pub struct Live {
     pub lost_elsewhere: AtomicU64,
     /// Peak |value| (sign kept) of each DAQ channel since fire, by channel index.
     peaks: Vec<AtomicU64>,
+    /// Requests from the supervisor that must reach the control thread
+    /// whatever room its command queue has.
+    pub latch: Latch,
+    /// Ticks that woke later than `CtlConfig::late_tick_ns` after their
+    /// deadline (the pre-shot timer check reads it with `ticks`).
+    pub late_ticks: AtomicU64,
+    /// The worst lateness of a tick so far, ns.
+    pub max_lateness_ns: AtomicU64,
+}
+
+/// Must-deliver requests from the supervisor to the control thread: an
+/// abort and a stop never wait for room in a queue, so a supervisor whose
+/// queue is full (a stalled control thread) can still abort, and a join
+/// never waits on a `Stop` that was not delivered. Set by the supervisor,
+/// taken by the control thread at the start of every tick.
+#[derive(Debug)]
+pub struct Latch {
+    /// `WireReason` raw value of a requested abort, or [`Latch::NONE`].
+    abort: AtomicU8,
+    stop: AtomicBool,
+}
+
+impl Default for Latch {
+    fn default() -> Self {
+        Latch {
+            abort: AtomicU8::new(Latch::NONE),
+            stop: AtomicBool::new(false),
+        }
+    }
+}
+
+impl Latch {
+    const NONE: u8 = u8::MAX;
+
+    /// Asks the control thread to command the sled safe with `reason`
+    /// (the first request's reason is kept until taken).
+    pub fn request_abort(&self, reason: WireReason) {
+        let raw = u8::try_from(reason.raw()).unwrap_or(0);
+        let _ = self
+            .abort
+            .compare_exchange(Latch::NONE, raw, Ordering::AcqRel, Ordering::Acquire);
+    }
+
+    /// The pending abort request, cleared.
+    pub fn take_abort(&self) -> Option<WireReason> {
+        let raw = self.abort.swap(Latch::NONE, Ordering::AcqRel);
+        (raw != Latch::NONE)
+            .then(|| WireReason::from_raw(i64::from(raw)).unwrap_or(WireReason::Internal))
+    }
+
+    /// Asks the control thread to end after this tick.
+    pub fn request_stop(&self) {
+        self.stop.store(true, Ordering::Release);
+    }
+
+    pub fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::Acquire)
+    }
 }
 
 fn load_f64(a: &AtomicU64) -> f64 {

@@ -68,6 +68,7 @@ use crate::state::{
     AbortReason, Action, ArmBlocker, Event, Machine, Nanos, SafeConfirmation, State, StateKind,
     TestToken, Timing,
 };
+use crate::timer_check;
 
 const G: f64 = 9.80665;
 const MS: u64 = 1_000_000;
@@ -144,9 +145,10 @@ pub struct LiveStatus {
 pub trait Observer {
     /// The plan, before anything touches the rig.
     fn plan(&mut self, _plan: &Plan) {}
-    /// Ask the operator; `false` cancels the shot.
+    /// Ask the operator; `false` cancels the shot. Fails closed: an observer
+    /// that does not ask never fires (use `RunOptions::yes` to skip asking).
     fn confirm(&mut self, _plan: &Plan) -> bool {
-        true
+        false
     }
     /// A step of the sequence began (`connecting`, `uploading the profile`).
     fn step(&mut self, _text: &str) {}
@@ -390,6 +392,9 @@ struct Shot<'p> {
     ended_by: Option<AbortReason>,
 }
 
+/// How often [`Shot::command`] tries a full queue, 0.5 ms apart.
+const COMMAND_TRIES: u32 = 200;
+
 fn now_ns() -> u64 {
     rt::monotonic_ns()
 }
@@ -625,18 +630,50 @@ impl<'p> Shot<'p> {
         }
     }
 
-    fn command(&mut self, c: CtlCommand) {
-        // The queue holds 64 commands and the control thread drains it every
-        // millisecond; if it is ever full, wait for room.
+    /// Hands `c` to the control thread. An abort goes through the latch,
+    /// which needs no room; other commands wait a bounded time for room in
+    /// the queue (64 commands, drained every period). A control thread that
+    /// takes nothing for that long is stalled or gone: the shot is aborted
+    /// through the latch and the failure is said, once, by the caller.
+    fn command(&mut self, c: CtlCommand) -> Result<()> {
+        if let CtlCommand::Abort { reason } = c {
+            self.live.latch.request_abort(reason);
+            return Ok(());
+        }
+        if c == CtlCommand::Stop {
+            self.live.latch.request_stop();
+            return Ok(());
+        }
         let mut c = c;
-        for _ in 0..200 {
+        for _ in 0..COMMAND_TRIES {
             match self.ctl_cmd.push(c) {
-                Ok(()) => return,
+                Ok(()) => return Ok(()),
                 Err(rtrb::PushError::Full(back)) => {
                     c = back;
                     std::thread::sleep(Duration::from_micros(500));
                 }
             }
+        }
+        self.live.latch.request_abort(WireReason::Internal);
+        Err(HostError::Rig(format!(
+            "the control thread took no command for {} ms ({c:?} not delivered): the sled is commanded safe",
+            COMMAND_TRIES / 2
+        )))
+    }
+
+    /// [`Shot::command`] from a place that cannot return the error: it is
+    /// said as an error event (and kept for the summary).
+    fn command_or_say(&mut self, c: CtlCommand, obs: &mut dyn Observer) {
+        if let Err(e) = self.command(c) {
+            self.event(Level::Error, &e.to_string(), obs);
+        }
+    }
+
+    /// Sends a frame the sequence does not depend on at once (a disarm, a
+    /// reset after an abort); a failure is said, not dropped.
+    fn send_or_say(&mut self, what: &str, m: &impl CanMessage, obs: &mut dyn Observer) {
+        if let Err(e) = self.send(m) {
+            self.event(Level::Error, &format!("could not send {what}: {e}"), obs);
         }
     }
 
@@ -670,14 +707,17 @@ impl<'p> Shot<'p> {
             match a {
                 Action::CommandSafe { reason } => {
                     self.ended_by.get_or_insert(reason.clone());
-                    self.command(CtlCommand::Abort {
-                        reason: wire_reason(&reason),
-                    });
+                    self.command_or_say(
+                        CtlCommand::Abort {
+                            reason: wire_reason(&reason),
+                        },
+                        obs,
+                    );
                     let text = format!("abort: {reason}: commanding the sled safe");
                     self.event(Level::Error, &text, obs);
                 }
                 Action::StopHeartbeat => {
-                    self.command(CtlCommand::StopHeartbeat);
+                    self.command_or_say(CtlCommand::StopHeartbeat, obs);
                     self.event(
                         Level::Error,
                         "no safe confirmation from the sled: host heartbeat stopped so its own watchdog acts",
@@ -685,16 +725,21 @@ impl<'p> Shot<'p> {
                     );
                 }
                 Action::SendDisarm => {
-                    let _ = self.send(&HostStateRequest {
+                    // If it cannot go out the sled stays armed but cannot
+                    // fire: the host's heartbeat no longer says Armed, and
+                    // the arm window runs out.
+                    let m = HostStateRequest {
                         target: NodeTarget::Sled,
                         request: StateRequestKind::Idle,
-                    });
+                    };
+                    self.send_or_say("the disarm request", &m, obs);
                 }
                 Action::SendReset => {
-                    let _ = self.send(&HostReset {
+                    let m = HostReset {
                         scope: ResetScope::ClearFaults,
                         counter: 0,
-                    });
+                    };
+                    self.send_or_say("the reset", &m, obs);
                 }
                 // Arm and fire are sent by the sequence itself.
                 Action::SendArm { .. } | Action::SendFire { .. } => {}
@@ -711,7 +756,7 @@ impl<'p> Shot<'p> {
         };
         if self.base_sent != Some(base) {
             self.base_sent = Some(base);
-            self.command(CtlCommand::SetBaseState(base));
+            self.command_or_say(CtlCommand::SetBaseState(base), obs);
         }
         step
     }
@@ -882,6 +927,9 @@ impl<'p> Shot<'p> {
             CtlAbort::NoRest => AbortReason::Sequence {
                 text: "the sled did not come to rest after the profile".into(),
             },
+            CtlAbort::SupervisorGone => AbortReason::Sequence {
+                text: "the supervisor stopped taking part in the shot".into(),
+            },
         }
     }
 
@@ -983,6 +1031,9 @@ impl<'p> Shot<'p> {
         // 6. Arm.
         let mut blockers = self.arm_blockers();
         blockers.extend(blockers_preshot);
+        if let Some(b) = self.timer_check(obs) {
+            blockers.push(b);
+        }
         let token = TestToken(self.plan.token);
         let step = self.step(now_ns(), Event::ArmRequest { token, blockers }, obs);
         if let Some(refusal) = step.refusal {
@@ -1077,7 +1128,7 @@ impl<'p> Shot<'p> {
                 token: self.plan.token,
                 session,
                 at_ns: t0,
-            });
+            })?;
         }
 
         // 8. The shot.
@@ -1368,6 +1419,40 @@ impl<'p> Shot<'p> {
         Ok(blockers)
     }
 
+    /// Judges the control timer on the ticks it has run so far (connect,
+    /// upload and the pre-shot window): a blocker on a real interface, a
+    /// warning on the virtual bus. The figures go to the record either way.
+    fn timer_check(&mut self, obs: &mut dyn Observer) -> Option<ArmBlocker> {
+        let live = &self.live;
+        let sample = timer_check::TimerSample {
+            ticks: live.ticks.load(Ordering::Relaxed),
+            late_ticks: live.late_ticks.load(Ordering::Relaxed),
+            max_lateness_ns: live.max_lateness_ns.load(Ordering::Relaxed),
+        };
+        let control = &self.plan.req.rig.control;
+        let tolerance = timer_check::Tolerance {
+            late_tick_s: control.late_tick_s,
+            max_late_fraction: control.max_late_fraction,
+        };
+        let iface = self
+            .opts
+            .bus
+            .as_deref()
+            .unwrap_or(&self.plan.req.rig.can.interface);
+        let enforce = !sled_can::is_virtual(iface);
+        match timer_check::judge(&sample, &tolerance, enforce) {
+            timer_check::Verdict::Ok(text) => {
+                self.event(Level::Info, &text, obs);
+                None
+            }
+            timer_check::Verdict::Warn(text) => {
+                self.event(Level::Warning, &text, obs);
+                None
+            }
+            timer_check::Verdict::Refuse(why) => Some(ArmBlocker::TimerUnreliable { why }),
+        }
+    }
+
     fn arm_blockers(&self) -> Vec<ArmBlocker> {
         let mut b = Vec::new();
         if self.machine.state().kind() != StateKind::Idle {
@@ -1486,7 +1571,7 @@ impl<'p> Shot<'p> {
         obs.post_start(5);
         obs.post_step(0, "stopping the threads");
         self.sim_stop.store(true, Ordering::Release);
-        self.command(CtlCommand::Stop);
+        self.live.latch.request_stop();
         let ctl_report = self.ctl_thread.take().and_then(|h| h.join().ok());
         let _ = self.rx_cmd.send(RxCommand::Stop);
         let rx_sum = self
@@ -1631,8 +1716,12 @@ impl<'p> Shot<'p> {
 impl Drop for Shot<'_> {
     fn drop(&mut self) {
         // Threads that are still running (an error path) are told to stop.
+        // The latch needs no room in a queue: the join below never waits
+        // on a Stop that was not delivered. (The receive thread's channel
+        // is unbounded; if the thread is gone, the send fails and the join
+        // returns at once.)
         self.sim_stop.store(true, Ordering::Release);
-        let _ = self.ctl_cmd.push(CtlCommand::Stop);
+        self.live.latch.request_stop();
         let _ = self.rx_cmd.send(RxCommand::Stop);
         if let Some(h) = self.ctl_thread.take() {
             let _ = h.join();
@@ -1692,6 +1781,7 @@ fn ctl_config(plan: &Plan, opts: &RunOptions) -> CtlConfig {
         c.reference_mps2 = reference.clone();
     }
     c.overrun_abort_streak = opts.overrun_abort_streak.max(1);
+    c.late_tick_ns = (plan.req.rig.control.late_tick_s * 1e9) as u64;
     c.limits = plan.limits.clone();
     c.monitor_channels = plan.monitor_channels();
     c.input_channel = plan

@@ -148,6 +148,11 @@ pub enum ArmBlocker {
         channel: String,
         why: String,
     },
+    /// The host's own control timer missed its deadlines beyond the rig's
+    /// tolerance during the pre-shot checks (`timer_check`).
+    TimerUnreliable {
+        why: String,
+    },
 }
 
 impl fmt::Display for ArmBlocker {
@@ -160,6 +165,9 @@ impl fmt::Display for ArmBlocker {
             ArmBlocker::ProfileInfeasible { why } => write!(f, "profile infeasible: {why}"),
             ArmBlocker::ChannelFailed { channel, why } => {
                 write!(f, "pre-shot check failed on {channel}: {why}")
+            }
+            ArmBlocker::TimerUnreliable { why } => {
+                write!(f, "the host cannot keep time: {why}")
             }
         }
     }

@@ -153,6 +153,24 @@ fn a_whole_shot_is_recorded_with_every_channel() {
     assert!(r.sled_peak_accel_g.unwrap() > 15.0);
 }
 
+/// An observer that does not implement `confirm` must not fire: without
+/// `--yes` the shot is declined before anything touches the bus or the disk.
+#[test]
+fn an_observer_that_does_not_ask_declines_the_shot() {
+    // No rig on this bus: a shot that went ahead would fail to connect
+    // (and leave a record); a declined one does neither.
+    let bus = unique_bus("noask");
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&bus);
+    let mut opts = options(dir.path(), &bus);
+    opts.yes = false;
+    let r = run_shot(&plan, &opts, &mut Quiet).unwrap();
+    assert_eq!(r.outcome, Outcome::Declined, "{r:#?}");
+    assert!(r.record.is_none());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
+}
+
 fn aborted_with(faults: fake_rig::Faults, tag: &str) -> (String, sled_host::runner::ShotResult) {
     let bus = unique_bus(tag);
     let _rig = fake_rig::start(&bus, faults);
