@@ -25,16 +25,27 @@ pub use transport::{
     Error, Filter, OpenOptions, Received, TimestampSource, Transport, TransportStats,
 };
 
-/// Whether a bus name is the userspace virtual bus (`vbus:NAME`), which no
-/// real sled is on; anything else is a SocketCAN interface.
-pub fn is_virtual(spec: &str) -> bool {
+/// Whether a bus name is the userspace virtual bus (`vbus:NAME`).
+pub fn is_vbus(spec: &str) -> bool {
     spec.starts_with("vbus:")
+}
+
+/// Whether no real sled can be on this bus: the userspace virtual bus, or a
+/// SocketCAN interface the kernel made without hardware (vcan, vxcan: its
+/// sysfs entry lives under `/sys/devices/virtual/net/`). A physical
+/// interface, or one whose kind cannot be told, counts as real.
+pub fn is_virtual(spec: &str) -> bool {
+    if is_vbus(spec) {
+        return true;
+    }
+    let entry = std::path::Path::new("/sys/class/net").join(spec);
+    std::fs::canonicalize(entry).is_ok_and(|p| p.starts_with("/sys/devices/virtual/"))
 }
 
 /// Opens a bus by name: `vbus:NAME[?settings]` is the virtual bus, anything
 /// else a SocketCAN interface.
 pub fn open(spec: &str, opts: &OpenOptions) -> Result<Box<dyn Transport>, Error> {
-    if is_virtual(spec) {
+    if is_vbus(spec) {
         let s = vbus::VbusSpec::parse(spec)?;
         let bus = vbus::Vbus::open(&s.name, s.config)?;
         let opts = OpenOptions {
@@ -50,4 +61,20 @@ pub fn open(spec: &str, opts: &OpenOptions) -> Result<Box<dyn Transport>, Error>
 /// (`vbus:rig` stays as it is; can-utils and cantools take any non-blank word).
 pub fn log_name(spec: &str) -> &str {
     spec.split('?').next().unwrap_or(spec)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn virtual_buses_are_told_from_real_interfaces() {
+        assert!(is_virtual("vbus:anything"));
+        // Unknown: counts as real (the safe side for the timer check).
+        assert!(!is_virtual("no-such-can9"));
+        // The loopback interface is made by the kernel without hardware.
+        if std::path::Path::new("/sys/class/net/lo").exists() {
+            assert!(is_virtual("lo"));
+        }
+    }
 }

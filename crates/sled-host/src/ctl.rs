@@ -228,6 +228,8 @@ pub struct Controller {
     reject_count: Option<u8>,
     channel_values: Vec<Option<f64>>,
     daq_faults: Vec<u8>,
+    /// Each DAQ node's state in its newest heartbeat (`None`: none yet).
+    daq_state: Vec<Option<DaqState>>,
     daq_saturated: Vec<u8>,
     last_command_mps2: f64,
     settle_since_ns: Option<u64>,
@@ -266,6 +268,7 @@ impl Controller {
             reject_count: None,
             channel_values: vec![None; n],
             daq_faults: vec![0; nodes],
+            daq_state: vec![None; nodes],
             daq_saturated: vec![0; nodes],
             last_command_mps2: 0.0,
             settle_since_ns: None,
@@ -340,6 +343,9 @@ impl Controller {
             } => {
                 let node = usize::from(node);
                 self.watchdog.heard(1 + node, rx_ns, None);
+                if let Some(s) = self.daq_state.get_mut(node) {
+                    *s = Some(state);
+                }
                 if let Some(f) = self.daq_faults.get_mut(node) {
                     *f = if state == DaqState::Fault {
                         faults | 0x80
@@ -706,6 +712,15 @@ impl Controller {
             // a saturated used channel behind it.
             if let Some(input) = self.saturated_used_input(node) {
                 self.self_abort(CtlAbort::SaturatedInput { node, input }, now, out);
+                return;
+            }
+            // A node that stops streaming mid-shot (rebooted, reset by
+            // someone else) records nothing more: the shot cannot be judged.
+            if let Some(state) = self.daq_state[node]
+                && state != DaqState::Streaming
+                && state != DaqState::Fault
+            {
+                self.self_abort(CtlAbort::DaqStopped { node, state }, now, out);
                 return;
             }
             let faults = self.daq_faults[node];
@@ -1080,6 +1095,8 @@ mod tests {
         sled: SledState,
         frames: Vec<Message>,
         events: Vec<CtlEvent>,
+        /// The rig has died: nothing more from it.
+        rig_dead: bool,
     }
 
     impl Sim {
@@ -1094,23 +1111,26 @@ mod tests {
                 sled: SledState::Idle,
                 frames: vec![],
                 events: vec![],
+                rig_dead: false,
             }
         }
 
         /// One tick: the sled reports, the controller decides, the sled
         /// follows the setpoint (a perfect actuator, one tick late).
         fn tick(&mut self) -> Outbox {
-            self.c.on_rx(RxToCtl::SledStatus {
-                rx_ns: self.t,
-                status: status(self.sled, WireReason::None),
-            });
-            self.c.on_rx(RxToCtl::Motion {
-                meas_ns: self.t,
-                rx_ns: self.t,
-                accel_mps2: self.a,
-                velocity_mps: self.v,
-                position_m: self.x,
-            });
+            if !self.rig_dead {
+                self.c.on_rx(RxToCtl::SledStatus {
+                    rx_ns: self.t,
+                    status: status(self.sled, WireReason::None),
+                });
+                self.c.on_rx(RxToCtl::Motion {
+                    meas_ns: self.t,
+                    rx_ns: self.t,
+                    accel_mps2: self.a,
+                    velocity_mps: self.v,
+                    position_m: self.x,
+                });
+            }
             let mut out = Outbox::default();
             self.c.tick(self.tick, self.t, &mut out);
             for f in out.frames() {
@@ -1337,6 +1357,107 @@ mod tests {
             fly_with_saturation(0b0_0010),
             Some(CtlAbort::SaturatedInput { node: 0, input: 1 })
         );
+    }
+
+    /// Fault matrix, host side: a DAQ node that reboots mid-shot (its
+    /// heartbeat says Idle again) aborts the shot at once.
+    #[test]
+    fn a_daq_node_that_stops_streaming_mid_shot_aborts_it() {
+        let mut c = config();
+        c.input_channel = vec![[None; MAX_INPUTS]];
+        let mut s = Sim::new(c);
+        s.command(CtlCommand::SetBaseState(HostState::Armed));
+        s.tick();
+        s.command(CtlCommand::Fire {
+            token: 1,
+            session: 7,
+            at_ns: s.t,
+        });
+        let beat = |s: &mut Sim, state| {
+            s.c.on_rx(RxToCtl::DaqHeartbeat {
+                rx_ns: s.t,
+                node: 0,
+                state,
+                faults: 0,
+                saturated: 0,
+            })
+        };
+        for _ in 0..20 {
+            beat(&mut s, DaqState::Streaming);
+            s.tick();
+        }
+        assert!(
+            !s.events
+                .iter()
+                .any(|e| matches!(e, CtlEvent::Aborted { .. }))
+        );
+        let rebooted_at = s.t;
+        beat(&mut s, DaqState::Idle);
+        s.tick();
+        let (at, why) = s
+            .events
+            .iter()
+            .find_map(|e| match e {
+                CtlEvent::Aborted { at_ns, why } => Some((*at_ns, *why)),
+                _ => None,
+            })
+            .expect("no abort");
+        assert_eq!(
+            why,
+            CtlAbort::DaqStopped {
+                node: 0,
+                state: DaqState::Idle
+            }
+        );
+        // In the tick that saw the heartbeat, with the abort on the bus.
+        assert_eq!(at, rebooted_at);
+        assert_eq!(
+            s.count(|m| matches!(m, Message::HostAbort(a) if a.reason == WireReason::NodeFault)),
+            1
+        );
+    }
+
+    /// Fault matrix, host side: the rig dies mid-pulse (nothing more from
+    /// the sled node). The host's node watchdog loses it after its timeout
+    /// (60 ms here) and commands Safe every 10 ms from then on.
+    #[test]
+    fn a_rig_that_dies_mid_pulse_is_lost_by_the_watchdog_and_commanded_safe() {
+        let mut s = Sim::new(config());
+        s.command(CtlCommand::SetBaseState(HostState::Armed));
+        s.tick();
+        s.command(CtlCommand::Fire {
+            token: 1,
+            session: 7,
+            at_ns: s.t,
+        });
+        for _ in 0..40 {
+            s.tick();
+        }
+        let last_heard = s.t - P;
+        s.rig_dead = true;
+        let mut lost_at = None;
+        for _ in 0..200 {
+            s.tick();
+            if lost_at.is_none() {
+                lost_at = s.events.iter().find_map(|e| match e {
+                    CtlEvent::Aborted {
+                        at_ns,
+                        why: CtlAbort::NodeLost { node: 0, .. },
+                    } => Some(*at_ns),
+                    _ => None,
+                });
+            }
+        }
+        let lost_at = lost_at.expect("the sled was never lost");
+        let after_ms = (lost_at - last_heard) as f64 / P as f64;
+        assert!(
+            (59.0..=62.0).contains(&after_ms),
+            "lost {after_ms} ms after last heard"
+        );
+        // Repeated while no confirmation comes: ~one per 10 ms.
+        let aborts = s
+            .count(|m| matches!(m, Message::HostAbort(a) if a.reason == WireReason::HeartbeatLost));
+        assert!(aborts >= 12, "{aborts} HOST_Abort frames in 140 ms");
     }
 
     #[test]

@@ -183,6 +183,9 @@ pub enum CtlAbort {
     SaturatedInput { node: usize, input: usize },
     /// A node reported a fault during the shot.
     DaqFault { node: usize, faults: u8 },
+    /// A DAQ node's heartbeat says it no longer streams (it rebooted or was
+    /// reset mid-shot).
+    DaqStopped { node: usize, state: DaqState },
     /// The loop overran its deadline this many times in a row.
     OverrunStreak { count: u32 },
     /// A recorder queue dropped data.
@@ -212,6 +215,7 @@ impl CtlAbort {
             CtlAbort::NodeLost { .. } => WireReason::HeartbeatLost,
             CtlAbort::SaturatedInput { .. } => WireReason::ChannelSaturated,
             CtlAbort::DaqFault { .. } => WireReason::NodeFault,
+            CtlAbort::DaqStopped { .. } => WireReason::NodeFault,
             CtlAbort::OverrunStreak { .. } => WireReason::ControlOverrun,
             CtlAbort::RecorderOverflow { .. } => WireReason::RecorderOverflow,
             CtlAbort::SledWentSafe { .. } => WireReason::NodeFault,

@@ -908,6 +908,10 @@ impl<'p> Shot<'p> {
                     daq_fault_text(faults)
                 },
             },
+            CtlAbort::DaqStopped { node, state } => AbortReason::NodeFault {
+                node: self.node_name(node + 1),
+                text: format!("it stopped streaming mid-shot (now {state}: rebooted or reset)"),
+            },
             CtlAbort::OverrunStreak { count } => AbortReason::OverrunStreak { count },
             CtlAbort::RecorderOverflow { lost } => AbortReason::RecorderOverflow {
                 channel: format!("{lost} message(s) dropped by a full recorder queue"),

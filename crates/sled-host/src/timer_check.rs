@@ -7,8 +7,9 @@
 //! run so far (connect, upload and the pre-shot window: a few thousand
 //! ticks at 1 kHz) and the rig's tolerance (`[control] late_tick`,
 //! `max_late_fraction`). On a real interface a host beyond it is refused
-//! with its figures; on the virtual bus (the mock rig) it is a warning,
-//! because a mock shot on a noisy build machine is still worth flying.
+//! with its figures; on a virtual bus (`vbus:`, kernel vcan: the mock rig)
+//! it is a warning, because a mock shot on a noisy build machine is still
+//! worth flying and no sled is on such a bus.
 //!
 //! Pure: the figures come in, a verdict with its sentence goes out.
 
@@ -41,7 +42,7 @@ pub const MIN_TICKS: u64 = 200;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Verdict {
     Ok(String),
-    /// Beyond tolerance, but not enforced (the virtual bus).
+    /// Beyond tolerance, but not enforced (a virtual bus: no sled on it).
     Warn(String),
     /// Beyond tolerance on a real interface: arming is refused.
     Refuse(String),
@@ -78,7 +79,7 @@ pub fn judge(s: &TimerSample, tol: &Tolerance, enforce: bool) -> Verdict {
         ))
     } else {
         Verdict::Warn(format!(
-            "control timer: {figures}; a real interface would refuse to arm, the virtual bus only warns"
+            "control timer: {figures}; a real interface would refuse to arm, a virtual one (no sled on it) only warns"
         ))
     }
 }

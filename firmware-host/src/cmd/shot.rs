@@ -290,11 +290,7 @@ pub fn run_options(
         abort_flag: abort,
         reset_faults: o.reset_faults,
         overrun_abort_streak: o.overrun_abort.unwrap_or(overrun_default),
-        software: format!(
-            "sledctl {} ({})",
-            env!("CARGO_PKG_VERSION"),
-            option_env!("SLEDCTL_GIT_HASH").unwrap_or("unknown commit")
-        ),
+        software: crate::cmd::version::software(),
         ..RunOptions::default()
     })
 }

@@ -27,6 +27,12 @@ pub const BUILD: BuildInfo = BuildInfo {
     profile: env!("SLEDCTL_PROFILE"),
 };
 
+/// What every record names as its software: the version and the commit
+/// the binary was built from (`build.rs`).
+pub fn software() -> String {
+    format!("sledctl {} ({})", BUILD.version, BUILD.git_commit)
+}
+
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&BUILD)?);
@@ -37,4 +43,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Records name the commit they were recorded with (they said "unknown
+    /// commit" while the shot options read a variable build.rs never set).
+    #[test]
+    fn the_software_of_a_record_names_the_build_commit() {
+        let s = software();
+        assert!(s.contains(BUILD.git_commit), "{s}");
+        assert!(!s.contains("unknown commit"), "{s}");
+        assert!(s.starts_with(&format!("sledctl {} (", env!("CARGO_PKG_VERSION"))));
+    }
 }
