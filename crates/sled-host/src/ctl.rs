@@ -1816,40 +1816,7 @@ mod tests {
     /// from the control thread (and are not an abort while idle).
     #[test]
     fn recorder_loss_aborts_an_armed_shot_from_the_thread() {
-        let n = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap()
-            .subsec_nanos();
-        let bus = format!("vbus:ctl-lost-{}-{n}", std::process::id());
-        let t: Arc<dyn Transport> =
-            Arc::from(sled_can::open(&bus, &sled_can::OpenOptions::default()).unwrap());
-        let mut c = config();
-        c.watch = Vec::new();
-        let (_rx_p, rx_c) = rtrb::RingBuffer::new(16);
-        let (mut cmd_p, cmd_c) = rtrb::RingBuffer::new(16);
-        let (ev_p, mut ev_c) = rtrb::RingBuffer::new(64);
-        let live = Arc::new(Live::new(0));
-        let h = spawn(
-            Controller::new(c),
-            CtlIo {
-                transport: t,
-                rx: rx_c,
-                commands: cmd_c,
-                events: ev_p,
-                sim: None,
-                live: live.clone(),
-                record: None,
-            },
-            SpawnOptions {
-                rt: RtRequest {
-                    fifo_priority: None,
-                    lock_memory: false,
-                    cpu: None,
-                },
-                start_ns: rt::monotonic_ns(),
-            },
-        )
-        .unwrap();
+        let (bus, _listen, mut cmd_p, mut ev_c, live, h) = thread_on_bus("lost");
         // Waits for `ticks` more control ticks (not for a time: a stalled
         // machine only makes it slower).
         let events = |ev_c: &mut rtrb::Consumer<CtlEvent>, ticks: u64| {
