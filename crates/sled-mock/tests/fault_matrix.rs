@@ -57,7 +57,6 @@ impl Draw {
 struct Ending {
     /// The first SLED_Status saying Safe or Fault after the fire, and its reason.
     safe: Option<(Timestamp, AbortReason)>,
-    fired_at: Timestamp,
     /// When the fault began (the first dead or stalled millisecond).
     fault_at: Option<Timestamp>,
     /// The last host heartbeat the rig received before it went safe.
@@ -101,7 +100,7 @@ fn fly(wire: Wire, seed: u64) -> Ending {
             fault_at = Some(sim.now);
         }
         let lossy = since_fire.is_some();
-        let mut pass = |frames: Vec<Received>, draw: &mut Draw| -> Vec<Received> {
+        let pass = |frames: Vec<Received>, draw: &mut Draw| -> Vec<Received> {
             let mut out = Vec::new();
             if dead {
                 return out;
@@ -183,7 +182,6 @@ fn fly(wire: Wire, seed: u64) -> Ending {
     };
     Ending {
         safe,
-        fired_at,
         fault_at,
         last_heartbeat_rx,
         at_rest,
