@@ -13,6 +13,10 @@
 //! [sled]      max_accel, max_jerk | actuator_bandwidth, max_velocity, stroke,
 //!             stroke_margin, carriage_mass, payload_mass, max_thrust,
 //!             braking_decel, coast, post_hold
+//! [acceptance] max_missing_sled, max_missing_seat, max_missing_dummy: the
+//!             missing samples a channel of that class may have, in % of its
+//!             expected samples (default 0.1 %), beyond which the shot's data
+//!             are invalid for acceptance and scoring
 //! [[channel]] see crate::channel
 //! [mock]      the mock rig's own section (crate::mock)
 //! ```
@@ -140,6 +144,50 @@ pub struct SledConfig {
     pub post_hold_s: f64,
 }
 
+/// Missing samples a channel may have before its shot's data are invalid for acceptance
+/// and scoring, by default: 0.1 % of the samples expected (1 in 1000; at 10 kHz over a
+/// 3 s record, 30 samples). A gap is filled by linear interpolation for the filters, and a
+/// filled peak is a guess: a few isolated samples are tolerable, a lost burst is not.
+pub const DEFAULT_MAX_MISSING_PCT: f64 = 0.1;
+
+/// The `[acceptance]` section: data-completeness limits, % of each channel's expected
+/// samples, per channel class (the node a channel comes from).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DataAcceptance {
+    /// Sled-node channels (`SLED_Motion`), %.
+    pub max_missing_sled_pct: f64,
+    /// Seat DAQ channels (load cells), %.
+    pub max_missing_seat_pct: f64,
+    /// Dummy DAQ channels (accelerometers), %.
+    pub max_missing_dummy_pct: f64,
+}
+
+impl Default for DataAcceptance {
+    fn default() -> Self {
+        DataAcceptance {
+            max_missing_sled_pct: DEFAULT_MAX_MISSING_PCT,
+            max_missing_seat_pct: DEFAULT_MAX_MISSING_PCT,
+            max_missing_dummy_pct: DEFAULT_MAX_MISSING_PCT,
+        }
+    }
+}
+
+impl DataAcceptance {
+    /// The limit of a channel class (`sled`, `seat`, `dummy`), %; an unknown class gets
+    /// the strictest.
+    pub fn max_missing_pct(&self, class: &str) -> f64 {
+        match class {
+            "sled" => self.max_missing_sled_pct,
+            "seat" => self.max_missing_seat_pct,
+            "dummy" => self.max_missing_dummy_pct,
+            _ => self
+                .max_missing_sled_pct
+                .min(self.max_missing_seat_pct)
+                .min(self.max_missing_dummy_pct),
+        }
+    }
+}
+
 /// A rig file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigConfig {
@@ -157,6 +205,8 @@ pub struct RigConfig {
     pub sled: SledConfig,
     /// The channels, in file order.
     pub channels: Vec<ChannelConfig>,
+    /// Data-completeness limits.
+    pub acceptance: DataAcceptance,
     /// The mock rig's section, when present.
     pub mock: Option<MockSection>,
 }
@@ -306,6 +356,49 @@ fn parse_control(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> Option<ControlC
         rate_hz: rate?.value,
         arm_window_s: arm?.value,
         pre_shot_hold_s: hold?.value,
+    })
+}
+
+fn parse_acceptance(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> Option<DataAcceptance> {
+    let Some(mut t) = t else {
+        return Some(DataAcceptance::default());
+    };
+    let pct = Expected::described(Dimension::NONE, "a share in % (\"0.1 %\")", "0.1 %");
+    let limit = |t: &mut Table<'_, '_>, ctx: &mut Ctx<'_>, key: &'static str| {
+        // Only with its unit: a bare `0.1` would be a fraction (10 %) to the unit reader
+        // but reads as 0.1 % to a person.
+        if let Some(v) = t.peek(key)
+            && !matches!(v, toml::de::DeValue::String(_))
+        {
+            let span = t.peek_span(key);
+            ctx.error(
+                &span,
+                &t.field(key),
+                "write the limit with its unit, e.g. \"0.1 %\"",
+            );
+            let _ = t.lookup(key);
+            return None;
+        }
+        let v = t.quantity_or(ctx, key, &pct, DEFAULT_MAX_MISSING_PCT / 100.0)?;
+        check_range(
+            ctx,
+            &t.field(key),
+            &v,
+            0.0,
+            1.0,
+            "%",
+            "a share of the channel's expected samples",
+        )
+        .then_some(v.value * 100.0)
+    };
+    let sled = limit(&mut t, ctx, "max_missing_sled");
+    let seat = limit(&mut t, ctx, "max_missing_seat");
+    let dummy = limit(&mut t, ctx, "max_missing_dummy");
+    t.finish(ctx);
+    Some(DataAcceptance {
+        max_missing_sled_pct: sled?,
+        max_missing_seat_pct: seat?,
+        max_missing_dummy_pct: dummy?,
     })
 }
 
@@ -498,6 +591,8 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
     let can = root.table(ctx, "can").and_then(|t| parse_can(t, ctx));
     let control_table = root.opt_table(ctx, "control");
     let control = parse_control(control_table, ctx);
+    let acceptance_table = root.opt_table(ctx, "acceptance");
+    let acceptance = parse_acceptance(acceptance_table, ctx);
     let control_rate = control.as_ref().map_or(1000.0, |c| c.rate_hz);
 
     // Nodes: a table of tables keyed by name.
@@ -627,6 +722,7 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         nodes: nodes.into_iter().map(|(_, n, _)| n).collect(),
         sled: sled?,
         channels,
+        acceptance: acceptance?,
         mock: if ctx.has_errors() { None } else { mock },
     })
 }

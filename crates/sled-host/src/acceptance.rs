@@ -101,6 +101,28 @@ pub struct Verdict {
     pub rise_time_s: f64,
     pub delta_v_mps: f64,
     pub checks: Vec<Check>,
+    /// Why the measured data are not valid for acceptance (too many missing samples:
+    /// `invalid: N samples missing on X`); never `passed` then.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub invalid: Option<String>,
+}
+
+impl Verdict {
+    /// Marks the verdict invalid: whatever the checks say, the shot does not pass on data
+    /// that are not there.
+    pub fn mark_invalid(&mut self, why: String) {
+        self.passed = false;
+        self.invalid = Some(why);
+    }
+
+    /// `pass`, `FAIL` or `INVALID`, for people.
+    pub fn word(&self) -> &'static str {
+        match (&self.invalid, self.passed) {
+            (Some(_), _) => "INVALID",
+            (None, true) => "pass",
+            (None, false) => "FAIL",
+        }
+    }
 }
 
 /// The measured sled acceleration (s from fire, m/s²) on a uniform grid of
@@ -180,6 +202,7 @@ pub fn judge(acceptance: &Acceptance, samples: &[(f64, f64)], dt_s: f64) -> Resu
                 rise_time_s: a.rise_time_s.measured,
                 delta_v_mps: a.delta_v_mps.measured,
                 checks,
+                invalid: None,
             })
         }
         Acceptance::Tracking {
@@ -236,6 +259,7 @@ pub fn judge(acceptance: &Acceptance, samples: &[(f64, f64)], dt_s: f64) -> Resu
                 rise_time_s: m_rise,
                 delta_v_mps: m_dv,
                 checks,
+                invalid: None,
             })
         }
     }

@@ -48,6 +48,14 @@ impl DaqKind {
         }
     }
 
+    /// The channel class its missing-sample limit is set for (the rig's `[acceptance]`).
+    pub const fn class(self) -> &'static str {
+        match self {
+            DaqKind::Seat => "seat",
+            DaqKind::Dummy => "dummy",
+        }
+    }
+
     /// The DBC node name.
     pub const fn dbc_name(self) -> &'static str {
         match self {
@@ -123,6 +131,8 @@ pub struct ChannelMap {
     pub sled_accel: Option<ChannelConfig>,
     pub sled_velocity: Option<ChannelConfig>,
     pub sled_position: Option<ChannelConfig>,
+    /// The sled node's `SLED_Motion` rate, Hz (the rig file's, else the control rate).
+    pub sled_rate_hz: f64,
 }
 
 fn record_name_ok(name: &str) -> bool {
@@ -149,9 +159,9 @@ impl ChannelMap {
                 daq_nodes.len()
             )));
         }
-        if rig.node_of_kind(NodeKind::Sled).is_none() {
+        let Some(sled_node) = rig.node_of_kind(NodeKind::Sled) else {
             return Err(bad("no sled node (`kind = \"sled\"`) in [nodes]".into()));
-        }
+        };
         let mut daq: Vec<DaqNode> = Vec::with_capacity(daq_nodes.len());
         for n in &daq_nodes {
             let kind = match sled_config::protocol::daq_layout_for(&n.name).map(|l| l.node) {
@@ -186,6 +196,7 @@ impl ChannelMap {
             sled_accel: None,
             sled_velocity: None,
             sled_position: None,
+            sled_rate_hz: sled_node.sample_rate_hz.unwrap_or(rig.control.rate_hz),
         };
         for ch in &rig.channels {
             match ch.source {

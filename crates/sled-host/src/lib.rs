@@ -17,6 +17,7 @@ pub mod channels;
 pub mod control;
 pub mod ctl;
 pub mod error;
+pub mod gaps;
 pub mod ilc;
 pub mod learned;
 pub mod limits;

@@ -225,6 +225,8 @@ pub struct ShotResult {
     pub setpoint_latency: Option<LoopSummary>,
     pub allocations_on_control_thread: Option<u64>,
     pub preshot: Vec<ChannelZero>,
+    /// Samples missing per stream and channel against the rig's limits (`sledctl.gaps`).
+    pub missing_samples: Option<sled_record::shot::GapsMeta>,
     pub warnings: Vec<String>,
     /// The measured sled acceleration, (s from fire, m/s²): for tuning.
     #[serde(skip)]
@@ -250,6 +252,7 @@ impl ShotResult {
             setpoint_latency: None,
             allocations_on_control_thread: None,
             preshot: Vec::new(),
+            missing_samples: None,
             warnings: Vec::new(),
             measured_sled: Vec::new(),
             command_mps2: Vec::new(),
@@ -1525,7 +1528,12 @@ impl<'p> Shot<'p> {
 
         obs.post_step(1, "judging the measured pulse");
         let fired = self.fired_at.is_some();
-        let acceptance = if fired {
+        let gaps = crate::gaps::gaps_meta(
+            &self.plan.channels,
+            &rx_sum.gaps,
+            &self.plan.req.rig.acceptance,
+        );
+        let mut acceptance = if fired {
             match acceptance::judge(
                 &self.plan.acceptance,
                 &rx_sum.sled_accel,
@@ -1542,6 +1550,9 @@ impl<'p> Shot<'p> {
             None
         };
 
+        if let (Some(v), Some(why)) = (acceptance.as_mut(), gaps.invalid()) {
+            v.mark_invalid(why);
+        }
         obs.post_step(2, "peaks: measured, lockstep, predicted");
         let peaks = channel_peaks(self.plan, &rx_sum, &sim_sum, fired);
         let simulated: Vec<SimPeaks> = self
@@ -1600,6 +1611,7 @@ impl<'p> Shot<'p> {
                 .as_ref()
                 .and_then(|r| r.allocations_after_start),
             preshot: std::mem::take(&mut self.preshot),
+            missing_samples: Some(gaps),
             warnings: self
                 .plan
                 .warnings
@@ -1612,6 +1624,9 @@ impl<'p> Shot<'p> {
         };
         if let Some(rec) = self.rec.take() {
             write_end_metadata(&rec, &result, ctl_report.as_ref(), &rx_sum, &sim_sum)?;
+            if let Some(g) = &result.missing_samples {
+                rec.add_metadata_from(shot::META_GAPS, g)?;
+            }
             rec.set_summary(&summary(&result, rx_sum.sled_accel_peak))?;
             obs.post_step(4, "closing the record");
             let outcome = match &result.outcome {
@@ -2104,14 +2119,20 @@ fn summary(r: &ShotResult, sled: rx::PeakAt) -> RecordSummary {
         notes.insert(
             "pulse_acceptance".into(),
             format!(
-                "{} {}: peak {:.2} g, rise {:.4} s, ΔV {:.3} m/s",
-                if v.passed { "PASS" } else { "FAIL" },
+                "{} {}: peak {:.2} g, rise {:.4} s, ΔV {:.3} m/s{}",
+                v.word().to_uppercase(),
                 v.rule,
                 v.peak_g,
                 v.rise_time_s,
-                v.delta_v_mps
+                v.delta_v_mps,
+                v.invalid
+                    .as_ref()
+                    .map_or_else(String::new, |w| format!(" ({w})"))
             ),
         );
+    }
+    if let Some(g) = &r.missing_samples {
+        notes.insert("missing_samples".into(), g.total_missing().to_string());
     }
     RecordSummary { peaks, notes }
 }

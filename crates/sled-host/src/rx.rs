@@ -11,6 +11,9 @@
 //! - converts DAQ counts into engineering units ([`crate::channels`]),
 //!   removes the pre-shot zero offsets, and records decoded channels
 //!   (`/measured/sled`, `/measured/<node>`) at the mapped times;
+//! - counts the samples missing from each node's stream ([`crate::gaps`]:
+//!   sequence counters and node times; duplicated blocks are not recorded
+//!   twice), for the record's `sledctl.gaps` and the shot's validity;
 //! - passes the newest values to the control thread through its bounded
 //!   lock-free queue ([`RxToCtl`]) and what the supervisor needs (status,
 //!   profile status, heartbeats, pre-shot sample sets) through a channel.
@@ -34,6 +37,7 @@ use sled_protocol::{Decoder, Message};
 use sled_record::{CanBus, CanFrame, FrameFlags, Producer, SignalGroup};
 
 use crate::channels::{ChannelMap, DaqKind};
+use crate::gaps::{Block, GapCounter};
 use crate::msg::{Live, MAX_INPUTS, RxToCtl, SledStatusLite};
 
 const G: f64 = 9.80665;
@@ -104,6 +108,8 @@ pub struct RxSummary {
     pub decode_detail: String,
     /// Frames lost by sequence counter, per node (sled motion, then DAQ nodes).
     pub seq_lost: Vec<(String, u64)>,
+    /// Samples missing from each node's stream (the sled, then the DAQ nodes).
+    pub gaps: Vec<sled_record::shot::StreamGaps>,
     /// Stamps mapped by the receive time because the node's clock had no fit yet.
     pub time_fallbacks: u64,
     pub clocks: Vec<ClockSummary>,
@@ -224,6 +230,8 @@ struct Rx {
     clocks: Vec<NodeClock>,
     locked: Vec<bool>,
     seq: Vec<SeqTracker>,
+    /// Missing samples per stream, indexed like `clocks`.
+    gaps: Vec<GapCounter>,
     zeros: Vec<f64>,
     daq_groups: Vec<Option<SignalGroup>>,
     collect: bool,
@@ -239,6 +247,14 @@ impl Rx {
         let mut seq = vec![SeqTracker::new(16)];
         seq.extend(map.daq.iter().map(|_| SeqTracker::new(8)));
         let rate_hz = map.daq.iter().map(|d| d.config_rate_hz).collect();
+        // SLED_Motion: 16-bit counter, 32-bit µs node time; DAQ blocks: 8-bit
+        // counter, 24-bit µs node time of the first set (the DBC's).
+        let mut gaps = vec![GapCounter::new("sled", "sled", 16, 32, map.sled_rate_hz)];
+        gaps.extend(
+            map.daq
+                .iter()
+                .map(|d| GapCounter::new(&d.name, d.kind.class(), 8, 24, d.config_rate_hz)),
+        );
         let n = map.channels.len();
         Rx {
             decoder: Decoder::new(),
@@ -246,6 +262,7 @@ impl Rx {
             clocks: vec![NodeClock::default(); nodes],
             locked: vec![false; nodes],
             seq,
+            gaps,
             zeros: vec![0.0; n],
             daq_groups: vec![None; map.daq.len()],
             collect: false,
@@ -304,6 +321,12 @@ impl Rx {
                 }
             }
             RxCommand::RecordDaq(groups) => {
+                // The DAQ streams are counted over what the record holds of them.
+                for (i, g) in groups.iter().enumerate() {
+                    if let (Some(_), Some(c)) = (g, self.gaps.get_mut(1 + i)) {
+                        c.restart_count();
+                    }
+                }
                 self.daq_groups = groups;
                 self.collect = false;
                 let _ = self.io.to_sup.send(RxReport::DaqRecording);
@@ -369,6 +392,8 @@ impl Rx {
             }
             Message::SledMotion(m) => {
                 self.seq[0].observe(u64::from(m.seq));
+                let block =
+                    self.gaps[0].observe(u64::from(m.seq), u64::from(m.node_time_us), 1, rx_ns);
                 let meas_ns =
                     match self.clocks[0].host_ns(u64::from(m.node_time_us), 32, rx_ns as i64) {
                         Some(t) if t.is_finite() && t > 0.0 => t as u64,
@@ -384,12 +409,17 @@ impl Rx {
                     velocity_mps: m.velocity_mps,
                     position_m: m.position_m,
                 });
-                if let Some(rec) = self.io.record.as_mut() {
+                if let Some(rec) = self.io.record.as_mut()
+                    && block != Block::Duplicate
+                {
                     let res = rec.producer.push_row(
                         rec.sled,
                         meas_ns,
                         &[m.accel_mps2 / G, m.velocity_mps, m.position_m],
                     );
+                    if res == Err(sled_record::PushError::Full) {
+                        self.gaps[0].recorder_dropped(1);
+                    }
                     self.drop_count(res);
                 }
                 let t = self.t_s(meas_ns);
@@ -447,6 +477,7 @@ impl Rx {
         self.sync_reply(1 + node, sync_seq, sync_rx_us, rx_ns);
         if rate > 0 {
             self.rate_hz[node] = f64::from(rate);
+            self.gaps[1 + node].set_rate(f64::from(rate));
         }
         let _ = self.io.to_ctl.push(RxToCtl::DaqHeartbeat {
             rx_ns,
@@ -479,6 +510,12 @@ impl Rx {
             return;
         };
         self.seq[1 + node].observe(u64::from(seq));
+        let block =
+            self.gaps[1 + node].observe(u64::from(seq), u64::from(stamp), sets.len() as u64, rx_ns);
+        if block == Block::Duplicate {
+            // Its samples are recorded already; twice would be two values at one time.
+            return;
+        }
         let rate = self.rate_hz[node];
         if rate.is_nan() || rate <= 0.0 {
             return;
@@ -529,6 +566,7 @@ impl Rx {
             {
                 let res = rec.producer.push_row(*group, t_ns, &self.row);
                 if res == Err(sled_record::PushError::Full) {
+                    self.gaps[1 + node].recorder_dropped(1);
                     self.sum.record_drops += 1;
                     self.io.live.lost_elsewhere.fetch_add(1, Ordering::Relaxed);
                 }
@@ -553,6 +591,7 @@ impl Rx {
             .enumerate()
             .map(|(i, s)| (self.node_name(i), s.lost))
             .collect();
+        self.sum.gaps = self.gaps.iter().map(|g| g.counts().clone()).collect();
         let now = sled_can::clock::monotonic_now().as_nanos() as i64;
         self.sum.clocks = self
             .clocks

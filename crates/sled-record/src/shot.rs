@@ -92,6 +92,136 @@ pub const META_SCENARIO: &str = "sledctl.scenario";
 pub const META_PROFILE: &str = "sledctl.profile";
 /// Metadata record: the mapping of node time onto host time (method, offsets, drifts, residuals).
 pub const META_TIMESYNC: &str = "sledctl.timesync";
+/// Metadata record: the samples missing from each node's stream and each channel, counted by
+/// the host's receive thread, and the rig's limits applied to them ([`GapsMeta`]).
+pub const META_GAPS: &str = "sledctl.gaps";
+
+/// The channel classes a missing-sample limit is set for (the rig file's `[acceptance]`).
+pub const GAP_CLASSES: [&str; 3] = ["sled", "seat", "dummy"];
+
+/// What one node's sample stream lost, as the host's receive thread counted it (one sample
+/// is one `SLED_Motion` frame or one DAQ sample set: every channel of the node shares it).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StreamGaps {
+    /// The rig's node name (`sled`, `seat_daq`).
+    pub node: String,
+    /// The channel class (one of [`GAP_CLASSES`]).
+    pub class: String,
+    /// The node's sample rate, Hz.
+    pub sample_rate_hz: f64,
+    /// Samples received once (duplicates not counted).
+    pub received: u64,
+    /// Samples of blocks skipped by the sequence counter (and not received late).
+    pub missing_by_sequence: u64,
+    /// Samples missing from node time beyond what the counter says (the node did not sample,
+    /// or skipped sending without counting).
+    pub missing_by_time: u64,
+    /// Samples missing across a node restart (counter and clock reset), estimated from the
+    /// host's receive times.
+    pub missing_at_restart: u64,
+    /// Samples received but not recorded (a full recorder queue).
+    pub dropped_by_recorder: u64,
+    /// Blocks received twice (not recorded again).
+    pub duplicates: u64,
+    /// Blocks that arrived after a later one (received, so not missing).
+    pub reordered: u64,
+    /// Node restarts seen (counter and node time started again).
+    pub restarts: u64,
+    /// Node-time jumps that the receive times do not show (a clock step, not lost data).
+    pub clock_jumps: u64,
+}
+
+impl StreamGaps {
+    /// Every sample the record lacks from this stream.
+    pub fn missing(&self) -> u64 {
+        self.missing_by_sequence
+            + self.missing_by_time
+            + self.missing_at_restart
+            + self.dropped_by_recorder
+    }
+
+    /// Samples the node should have delivered over the recorded span.
+    pub fn expected(&self) -> u64 {
+        self.received + self.missing_by_sequence + self.missing_by_time + self.missing_at_restart
+    }
+}
+
+/// One channel's missing samples against its class's limit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ChannelGaps {
+    pub channel: String,
+    pub node: String,
+    /// One of [`GAP_CLASSES`].
+    pub class: String,
+    pub missing_samples: u64,
+    pub expected_samples: u64,
+    /// The class's limit, % of the expected samples.
+    pub limit_pct: f64,
+}
+
+impl ChannelGaps {
+    /// Missing samples in % of the expected ones (0 with nothing expected).
+    pub fn missing_pct(&self) -> f64 {
+        if self.expected_samples == 0 {
+            0.0
+        } else {
+            self.missing_samples as f64 * 100.0 / self.expected_samples as f64
+        }
+    }
+
+    /// More missing than the class allows: the channel's data are not valid for acceptance
+    /// or scoring. (The one rule: host, report and replay all call it.)
+    pub fn over_limit(&self) -> bool {
+        self.missing_samples > 0 && self.missing_pct() > self.limit_pct
+    }
+}
+
+/// What [`META_GAPS`] holds.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GapsMeta {
+    /// How the samples were counted, for people.
+    pub method: String,
+    /// One per node stream: the sled, then the DAQ nodes.
+    pub streams: Vec<StreamGaps>,
+    /// One per recorded channel.
+    pub channels: Vec<ChannelGaps>,
+}
+
+impl GapsMeta {
+    /// Every missing sample of every channel.
+    pub fn total_missing(&self) -> u64 {
+        self.channels.iter().map(|c| c.missing_samples).sum()
+    }
+
+    /// The channels over their limit.
+    pub fn over_limit(&self) -> impl Iterator<Item = &ChannelGaps> {
+        self.channels.iter().filter(|c| c.over_limit())
+    }
+
+    /// `Some("invalid: N samples missing on X, ...")` when any channel is over its limit: the
+    /// shot's data are then not valid for acceptance and scoring.
+    pub fn invalid(&self) -> Option<String> {
+        let over: Vec<String> = self
+            .over_limit()
+            .map(|c| {
+                format!(
+                    "{} samples missing on {} ({:.2} % > {} % allowed for {} channels)",
+                    c.missing_samples,
+                    c.channel,
+                    c.missing_pct(),
+                    c.limit_pct,
+                    c.class
+                )
+            })
+            .collect();
+        (!over.is_empty()).then(|| format!("invalid: {}", over.join("; ")))
+    }
+
+    /// A channel's counts by name.
+    pub fn channel(&self, name: &str) -> Option<&ChannelGaps> {
+        self.channels.iter().find(|c| c.channel == name)
+    }
+}
 
 /// What [`META_SCENARIO`] holds: the simulator's set-up as the host ran it, enough to re-run
 /// the lockstep simulation exactly (`sledctl replay`). Units are the simulator's (Table II's).
