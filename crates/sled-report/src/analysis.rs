@@ -7,7 +7,7 @@
 //! export"):
 //!
 //! * every channel is put on a uniform time base (gaps from lost messages
-//!   filled linearly, with a note) and filtered with the CFC of its signal
+//!   filled linearly, with a note, and drawn dashed in the figures) and filtered with the CFC of its signal
 //!   metadata; simulated curves are filtered with the measured channel's
 //!   class when their rate allows it (else left as they are, with a note);
 //! * time zero is the first crossing of the onset level (0.5 g) on the
@@ -21,7 +21,12 @@
 //! * a channel whose `sim_sign` is −1 is compared (and plotted) negated;
 //! * the evaluation interval is from time zero to the end of the measured
 //!   pulse (its first return below the onset level) plus
-//!   [`ReportOptions::after_pulse_s`]; peaks and ratings are taken in it.
+//!   [`ReportOptions::after_pulse_s`]; peaks and ratings are taken in it;
+//! * the samples missing from each channel are the host's counts in the
+//!   record (`sledctl.gaps`: sequence counters and node times, per node
+//!   stream), not the grid's: a channel over its rig-file limit makes the
+//!   shot's data invalid for acceptance and scoring (the acceptance verdict
+//!   is `invalid: N samples missing on X`, never a pass).
 
 use std::collections::BTreeMap;
 
@@ -152,6 +157,8 @@ pub struct ChannelReport {
     /// The simulator output it is compared with.
     pub sim: Option<String>,
     pub sim_sign: f64,
+    /// Samples the host counted missing on it (`None`: the record has no counts).
+    pub missing_samples: Option<u64>,
     /// The peak (largest magnitude) in the evaluation interval, filtered.
     pub peak: Option<PeakInfo>,
     /// |peak| in % of full scale.
@@ -278,6 +285,12 @@ pub struct EndingInfo {
     pub integrity: Integrity,
     pub lost_messages: u64,
     pub losses: Vec<Loss>,
+    /// Samples missing over every channel, as the host counted them (`None`: not counted).
+    pub missing_samples: Option<u64>,
+    /// The counts per stream and channel with their limits.
+    pub gaps: Option<sled_record::shot::GapsMeta>,
+    /// `invalid: N samples missing on X`: the data are not valid for acceptance and scoring.
+    pub invalid: Option<String>,
 }
 
 /// Time zero of each curve family, s on the record's clock.
@@ -299,7 +312,10 @@ pub struct AcceptanceInfo {
     pub source: String,
     /// The class the sled acceleration was filtered with for judging.
     pub cfc: f64,
+    /// Never with `invalid`.
     pub passed: bool,
+    /// Why the data are not valid for acceptance (too many missing samples).
+    pub invalid: Option<String>,
     /// Times in s on the record's clock.
     pub result: PulseAcceptance,
 }
@@ -438,6 +454,9 @@ fn ending_info(shot: &Shot) -> EndingInfo {
         integrity: shot.integrity.clone(),
         lost_messages: shot.losses.iter().map(|l| l.lost).sum(),
         losses: shot.losses.clone(),
+        missing_samples: shot.gaps.as_ref().map(|g| g.total_missing()),
+        gaps: shot.gaps.clone(),
+        invalid: shot.gaps.as_ref().and_then(|g| g.invalid()),
     }
 }
 
@@ -458,6 +477,7 @@ pub(crate) fn analyze_with(
 ) -> Result<(Report, Curves)> {
     let mut notes = shot.notes.clone();
     let mut curves = Curves::default();
+    let ending = ending_info(shot);
     let zero_rule = TimeZeroRule {
         threshold_g: options.onset_g,
         polarity: Polarity::Positive,
@@ -534,7 +554,9 @@ pub(crate) fn analyze_with(
                     rule: rule.id.clone(),
                     source: rule.source.clone(),
                     cfc: 60.0,
-                    passed: result.passed,
+                    // The data decide first: no pass on samples that are not there.
+                    passed: result.passed && ending.invalid.is_none(),
+                    invalid: ending.invalid.clone(),
                     result,
                 }),
                 Err(e) => {
@@ -597,6 +619,27 @@ pub(crate) fn analyze_with(
         if c.cfc().is_none() {
             ch_notes.push(format!("{}: no CFC in its metadata, not filtered", c.name));
         }
+        let counted = shot
+            .gaps
+            .as_ref()
+            .and_then(|g| g.channel(&c.name))
+            .filter(|g| g.missing_samples > 0);
+        if let Some(g) = counted {
+            ch_notes.push(format!(
+                "{}: {} of {} samples missing (counted by the host; {:.2} %, limit {} % for {} channels{})",
+                c.name,
+                g.missing_samples,
+                g.expected_samples,
+                g.missing_pct(),
+                g.limit_pct,
+                g.class,
+                if g.over_limit() {
+                    ": over it, not valid for acceptance or scoring"
+                } else {
+                    ""
+                }
+            ));
+        }
         let aligned = Aligned {
             prepared: p,
             zero_s: t0_measured,
@@ -615,6 +658,11 @@ pub(crate) fn analyze_with(
             zero_offset: c.zero_offset(),
             sim: c.sim().map(str::to_string),
             sim_sign: sign,
+            missing_samples: shot
+                .gaps
+                .as_ref()
+                .and_then(|g| g.channel(&c.name))
+                .map(|g| g.missing_samples),
             peak_of_full_scale_pct: match (peak, c.full_scale()) {
                 (Some(p), Some(fs)) => Some(p.value.abs() / fs * 100.0),
                 _ => None,
@@ -716,7 +764,7 @@ pub(crate) fn analyze_with(
     };
     let report = Report {
         test,
-        ending: ending_info(shot),
+        ending,
         time_zero: TimeZeroInfo {
             onset_g: options.onset_g,
             measured_s: measured_zero,
@@ -937,6 +985,7 @@ fn head_injury(
                 rate_hz: rate,
                 cfc,
                 notes: Vec::new(),
+                filled_spans_s: Vec::new(),
             },
             zero_s: t0,
         },

@@ -3,7 +3,10 @@
 //! seat-belt load, measured against simulated), every other measured
 //! channel, the head resultant with its HIC intervals, and the design
 //! variables of both simulations. Measured curves are dashed, simulated
-//! solid; time is in ms after each curve's own time zero.
+//! solid; time is in ms after each curve's own time zero. Where a measured
+//! curve was filled by interpolation across missing samples, the span is
+//! shaded (orange) under it, with the count in the legend: a filled peak
+//! must never look measured.
 
 use crate::analysis::{Aligned, Curves, Figure, Report, ReportOptions, Simulations};
 use crate::plot::{LineChart, Rgb, Series};
@@ -19,6 +22,7 @@ const PREDICTION: Rgb = Rgb(31, 119, 180);
 const RERUN: Rgb = Rgb(214, 39, 40);
 const COMMAND: Rgb = Rgb(31, 119, 180);
 const TARGET: Rgb = Rgb(44, 160, 44);
+const FILLED: Rgb = Rgb(255, 127, 14);
 
 /// The report's Figures 10–13: simulator output, figure number, title.
 pub const REPORT_FIGURES: [(&str, u32, &str); 4] = [
@@ -41,6 +45,33 @@ fn points(a: &Aligned, from_ms: f64, to_ms: f64) -> Vec<(f64, f64)> {
     .into_iter()
     .map(|(t, v)| ((t - a.zero_s) * 1e3, v))
     .collect()
+}
+
+/// The shaded spans of a measured curve filled across missing samples, in
+/// the frame (ms after its time zero); `None` without any.
+fn filled_bands(name: &str, a: &Aligned, from_ms: f64, to_ms: f64) -> Option<Series> {
+    let spans: Vec<(f64, f64)> = a
+        .prepared
+        .filled_spans_s
+        .iter()
+        .map(|(f, t)| ((f - a.zero_s) * 1e3, (t - a.zero_s) * 1e3))
+        .filter(|(f, t)| *t >= from_ms && *f <= to_ms)
+        .collect();
+    if spans.is_empty() {
+        return None;
+    }
+    let dt_ms = 1e3 / a.prepared.rate_hz;
+    let missing: f64 = spans
+        .iter()
+        .map(|(f, t)| ((t - f) / dt_ms).round() - 1.0)
+        .sum();
+    Some(
+        Series::bands(
+            format!("{name}: interpolated across {missing:.0} missing samples"),
+            spans,
+        )
+        .color(FILLED),
+    )
 }
 
 fn cfc_text(a: &Aligned) -> String {
@@ -123,6 +154,9 @@ pub(crate) fn figures(
                 )
                 .color(MEASURED),
             );
+            if let Some(b) = filled_bands("measured", m, frame.from_ms, frame.to_ms) {
+                chart = frame.add(chart, b);
+            }
             drawn.push(layout::SLED_ACCEL.to_string());
         }
         if let Some(c) = curves.command.get(layout::COMMAND_ACCEL) {
@@ -339,6 +373,9 @@ fn channel_chart(
             chart,
             Series::dashed(label, points(m, frame.from_ms, frame.to_ms)).color(MEASURED),
         );
+        if let Some(b) = filled_bands("measured", m, frame.from_ms, frame.to_ms) {
+            chart = frame.add(chart, b);
+        }
     }
     for run in runs {
         if let Some(a) = curves.compared.get(&(run.to_string(), name.to_string())) {

@@ -51,6 +51,9 @@ pub struct FixtureOptions {
     pub outcome: Outcome,
     /// Seat-DAQ rows left out (as if lost), s on the record's clock.
     pub seat_gap_s: Option<(f64, f64)>,
+    /// The host's missing-sample counts to write as `sledctl.gaps` (`None`: none written,
+    /// like a record from before they were counted).
+    pub gaps: Option<layout::GapsMeta>,
     /// Write raw CAN frames.
     pub can: bool,
 }
@@ -63,6 +66,7 @@ impl Default for FixtureOptions {
             seed: 1,
             outcome: Outcome::Completed,
             seat_gap_s: None,
+            gaps: None,
             can: true,
         }
     }
@@ -578,6 +582,11 @@ pub fn write_shot(dir: &Path, options: &FixtureOptions) -> Result<Fixture> {
     recorder
         .add_metadata_from(layout::META_SCENARIO, &nominal.to_meta())
         .map_err(rec)?;
+    if let Some(g) = &options.gaps {
+        recorder
+            .add_metadata_from(layout::META_GAPS, g)
+            .map_err(rec)?;
+    }
     let mut preshot = Vec::new();
     for (c, z) in sled_ch[..1]
         .iter()

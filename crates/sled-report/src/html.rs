@@ -67,6 +67,55 @@ fn yes_no(ok: bool) -> &'static str {
     }
 }
 
+/// `pass`/`fail`, or `INVALID` when the data are not valid for acceptance.
+fn verdict(ok: bool, invalid: Option<&String>) -> String {
+    match invalid {
+        Some(why) => format!("<span class=\"fail\">INVALID</span> ({})", escape(why)),
+        None => yes_no(ok).to_string(),
+    }
+}
+
+/// The summary-box line of the missing samples (the host's counts).
+fn missing_line(h: &mut String, e: &crate::analysis::EndingInfo) {
+    match (&e.gaps, &e.invalid) {
+        (None, _) => h.push_str(
+            "<li>Missing samples: not counted in this record (written before the host counted them); gaps found on the time base are in the notes.</li>\n",
+        ),
+        (Some(g), Some(why)) => {
+            let _ = writeln!(
+                h,
+                "<li class=\"fail\"><b>Data INVALID for acceptance and scoring</b>: {} ({} samples missing in all; the interpolated spans are shaded in the figures).</li>",
+                escape(why),
+                g.total_missing()
+            );
+        }
+        (Some(g), None) => {
+            let n = g.total_missing();
+            let with: Vec<String> = g
+                .channels
+                .iter()
+                .filter(|c| c.missing_samples > 0)
+                .map(|c| format!("{} {}", escape(&c.channel), c.missing_samples))
+                .collect();
+            let _ = writeln!(
+                h,
+                "<li{}>Missing samples: {n}{} — within the rig's limits{}.</li>",
+                if n > 0 { " class=\"warn\"" } else { "" },
+                if with.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", with.join(", "))
+                },
+                if n > 0 {
+                    "; filled by linear interpolation, shaded in the figures"
+                } else {
+                    ""
+                }
+            );
+        }
+    }
+}
+
 fn peak(p: &Option<PeakInfo>, unit: &str) -> String {
     match p {
         Some(p) => format!("{} at {}", q(p.value, unit), ms(p.time_ms)),
@@ -84,6 +133,7 @@ th { background: #f0f0f0; }
 td.n { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 .pass { color: #106010; font-weight: bold; }
 .fail { color: #b00000; font-weight: bold; }
+.warn { color: #8a5a00; }
 .summary { background: #f7f7f7; border: 1px solid #ccc; padding: 0.6em 1em; }
 figure { margin: 1.2em 0; page-break-inside: avoid; }
 figure svg { max-width: 100%; height: auto; border: 1px solid #ddd; }
@@ -149,13 +199,14 @@ fn summary(h: &mut String, r: &Report) {
             e.lost_messages
         );
     }
+    missing_line(h, e);
     match &r.pulse_acceptance {
         Some(a) => {
             let _ = writeln!(
                 h,
                 "<li>Pulse acceptance ({}): {}</li>",
                 escape(&a.rule),
-                yes_no(a.passed)
+                verdict(a.passed, a.invalid.as_ref())
             );
         }
         None => h.push_str("<li>Pulse acceptance: not judged (see notes).</li>\n"),
@@ -292,6 +343,12 @@ fn ending(h: &mut String, r: &Report) {
         "<tr><th>lost messages</th><td class=\"n\">{}</td></tr>",
         e.lost_messages
     );
+    let _ = writeln!(
+        h,
+        "<tr><th>missing samples</th><td class=\"n\">{}</td></tr>",
+        e.missing_samples
+            .map_or_else(|| "not counted".to_string(), |n| n.to_string())
+    );
     h.push_str("</table>\n");
     if !e.losses.is_empty() {
         h.push_str("<table><tr><th>topic</th><th>producer</th><th>lost</th><th>from</th><th>to</th></tr>\n");
@@ -323,7 +380,7 @@ fn acceptance(h: &mut String, r: &Report) {
         escape(&a.rule),
         escape(&a.source),
         a.cfc,
-        yes_no(a.passed)
+        verdict(a.passed, a.invalid.as_ref())
     );
     h.push_str("<table><tr><th>criterion</th><th>required</th><th>measured</th><th>margin</th><th>result</th></tr>\n");
     let mut crit = |name: &str,

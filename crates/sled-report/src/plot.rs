@@ -99,6 +99,10 @@ pub enum LineStyle {
     Solid,
     /// A dashed line (measured, reference, limits).
     Dashed,
+    /// Shaded spans of the x axis over the whole plot height, e.g. where a
+    /// measured curve was filled by interpolation: each point is a span
+    /// `(from_x, to_x)`, not an (x, y) point, and takes no part in the y range.
+    Band,
 }
 
 /// An RGB colour.
@@ -149,6 +153,16 @@ impl Series {
             name: name.into(),
             points,
             style: LineStyle::Dashed,
+            color: None,
+        }
+    }
+
+    /// Shaded x spans `(from_x, to_x)` (see [`LineStyle::Band`]).
+    pub fn bands(name: impl Into<String>, spans: Vec<(f64, f64)>) -> Self {
+        Series {
+            name: name.into(),
+            points: spans,
+            style: LineStyle::Band,
             color: None,
         }
     }
@@ -316,7 +330,8 @@ impl LineChart {
                 });
             }
         }
-        let points = || self.series.iter().flat_map(|s| s.points.iter().copied());
+        let lines = || self.series.iter().filter(|s| s.style != LineStyle::Band);
+        let points = || lines().flat_map(|s| s.points.iter().copied());
         if points().next().is_none() {
             return Err(PlotError::NoData(self.title.clone()));
         }
@@ -373,11 +388,22 @@ impl LineChart {
             let style = RGBColor(r, g, b).stroke_width(2);
             let legend_style = style;
             let points = s.points.iter().copied();
+            if s.style == LineStyle::Band {
+                let fill = RGBColor(r, g, b).mix(0.25).filled();
+                chart
+                    .draw_series(
+                        points.map(|(a, b)| Rectangle::new([(a.max(x0), y0), (b.min(x1), y1)], fill)),
+                    )
+                    .map_err(draw_error)?
+                    .label(&s.name)
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 21, y + 5)], fill));
+                continue;
+            }
             let annotation = match s.style {
                 LineStyle::Solid => chart
                     .draw_series(LineSeries::new(points, style))
                     .map_err(draw_error)?,
-                LineStyle::Dashed => chart
+                LineStyle::Dashed | LineStyle::Band => chart
                     .draw_series(DashedLineSeries::new(points, 8, 5, style))
                     .map_err(draw_error)?,
             };
@@ -495,6 +521,21 @@ mod tests {
         }
         // The dashed series is drawn as many short segments, the solid one as one polyline.
         assert!(svg.matches("<polyline").count() >= 2);
+    }
+
+    #[test]
+    fn bands_shade_x_spans_and_leave_the_y_range_alone() {
+        let plain = chart();
+        let shaded = chart().with_series(Series::bands(
+            "interpolated (3 missing samples)",
+            vec![(20.0, 26.0), (150.0, 152.0)],
+        ));
+        assert_eq!(plain.ranges().unwrap(), shaded.ranges().unwrap());
+        let svg = shaded.render_svg().unwrap();
+        assert!(svg.contains("interpolated (3 missing samples)"));
+        let rects = |svg: &str| svg.matches("<rect").count();
+        // Two spans and the legend's sample.
+        assert_eq!(rects(&svg), rects(&plain.render_svg().unwrap()) + 3);
     }
 
     #[test]

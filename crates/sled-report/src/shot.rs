@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use sled_config::{RigConfig, SeatPreset, TestConfig};
 use sled_record::names::META_JSON_KEY;
-use sled_record::shot::{self as layout, ScenarioMeta};
+use sled_record::shot::{self as layout, GapsMeta, ScenarioMeta};
 use sled_record::{Ending, Integrity, Loss, Record, RecordSpec, SignalKind};
 
 use crate::error::Result;
@@ -223,6 +223,9 @@ pub struct Shot {
     pub rig: Option<RigConfig>,
     /// The simulator's set-up (`sledctl.scenario`), when written in the layout's form.
     pub scenario: Option<ScenarioMeta>,
+    /// The samples the host counted missing, per stream and channel (`sledctl.gaps`), with the
+    /// rig's limits; `None` in a record written before they were counted.
+    pub gaps: Option<GapsMeta>,
     /// Metadata records shown as tables, by name (`sledctl.preshot`, `sledctl.realtime`, ...).
     pub metadata: BTreeMap<String, MetaTable>,
     /// Raw CAN frames in the record, per bus.
@@ -323,6 +326,23 @@ impl Shot {
                 None
             }
         };
+        let gaps = match rec.metadata_as::<GapsMeta>(layout::META_GAPS) {
+            Ok(Some(g)) => Some(g),
+            Ok(None) => {
+                notes.push(format!(
+                    "no {} in the record: missing samples were not counted by the host (only the gaps the report finds on each channel's time base are known)",
+                    layout::META_GAPS
+                ));
+                None
+            }
+            Err(e) => {
+                notes.push(format!(
+                    "metadata {} is not in the layout's form ({e}): missing samples are not known",
+                    layout::META_GAPS
+                ));
+                None
+            }
+        };
         let mut metadata = BTreeMap::new();
         for name in [
             layout::META_PRESHOT,
@@ -359,6 +379,7 @@ impl Shot {
             seat,
             rig,
             scenario,
+            gaps,
             metadata,
             can_frames,
             notes,

@@ -138,6 +138,31 @@ pub struct Prepared {
     pub cfc: Option<f64>,
     /// What was done to it, and any filter warning, one sentence each.
     pub notes: Vec<String>,
+    /// Spans filled by interpolation across missing samples, s: from the last
+    /// sample before each gap to the first after it (figures shade them).
+    pub filled_spans_s: Vec<(f64, f64)>,
+}
+
+/// The spans of `u` that [`fill_gaps`] fills: from the grid time before each
+/// run of missing samples to the one after it (clamped to the grid), s.
+pub fn filled_spans(u: &Uniform) -> Vec<(f64, f64)> {
+    let n = u.values.len();
+    let mut spans = Vec::new();
+    let mut k = 0;
+    while k < n {
+        if u.values[k].is_nan() {
+            let start = k;
+            while k < n && u.values[k].is_nan() {
+                k += 1;
+            }
+            let from = start.saturating_sub(1);
+            let to = k.min(n - 1);
+            spans.push((u.time_s(from), u.time_s(to)));
+        } else {
+            k += 1;
+        }
+    }
+    spans
 }
 
 /// Prepares recorded samples: onto a uniform grid, gaps filled, CFC filtered
@@ -165,6 +190,7 @@ pub fn prepare(
         ));
     }
     let filled = fill_gaps(&u.values);
+    let filled_spans_s = filled_spans(&u);
     let rate = u.rate_hz();
     let (values, used) = match cfc.map(Cfc::new) {
         Some(Ok(class)) => match filter_cfc(&filled, rate, class, options) {
@@ -189,6 +215,7 @@ pub fn prepare(
         rate_hz: rate,
         cfc: used,
         notes,
+        filled_spans_s,
     })
 }
 
@@ -263,6 +290,8 @@ mod tests {
         assert_eq!(u.gaps, 1);
         assert!(u.values[4].is_nan() && !u.resampled);
         assert_eq!(fill_gaps(&u.values)[4], 4.0);
+        // The filled span runs from the sample before the gap to the one after.
+        assert_eq!(filled_spans(&u), vec![(u.time_s(3), u.time_s(5))]);
         // Jittered stamps are interpolated onto the grid.
         let t: Vec<f64> = (0..10)
             .map(|k| k as f64 * 0.001 + if k % 2 == 1 { 0.0003 } else { 0.0 })

@@ -334,3 +334,115 @@ fn a_gap_in_a_channel_is_filled_and_said() {
     );
     assert!(belt.lockstep.as_ref().unwrap().rating.total > 0.9);
 }
+
+/// The host's counts as a record of 2026-12 would hold them: the seat node lost 50 of
+/// `expected` samples (its channels all have them), everything else complete.
+fn counts(expected: u64, limit_pct: f64) -> sled_record::shot::GapsMeta {
+    use sled_record::shot::{ChannelGaps, GapsMeta, StreamGaps};
+    let seat = StreamGaps {
+        node: "seat_daq".into(),
+        class: "seat".into(),
+        sample_rate_hz: 10_000.0,
+        received: expected - 50,
+        missing_by_sequence: 50,
+        ..StreamGaps::default()
+    };
+    let ch = |name: &str, node: &str, class: &str, missing: u64| ChannelGaps {
+        channel: name.into(),
+        node: node.into(),
+        class: class.into(),
+        missing_samples: missing,
+        expected_samples: expected,
+        limit_pct,
+    };
+    GapsMeta {
+        method: "test".into(),
+        streams: vec![seat],
+        channels: vec![
+            ch("sled_accel", "sled", "sled", 0),
+            ch("belt_load", "seat_daq", "seat", 50),
+            ch("front_leg_vertical", "seat_daq", "seat", 50),
+        ],
+    }
+}
+
+#[test]
+fn a_shot_with_too_many_missing_samples_is_invalid_never_a_pass_and_shows_the_count() {
+    let dir = common::scratch("gap-invalid");
+    let write = |id: &str, limit_pct: f64| {
+        sled_report::fixture::write_shot(
+            &dir,
+            &sled_report::fixture::FixtureOptions {
+                test_id: id.into(),
+                test: "rig-config/tests/far25-562-test2.toml".into(),
+                seed: 7,
+                seat_gap_s: Some((0.62, 0.625)),
+                gaps: Some(counts(10_000, limit_pct)),
+                can: false,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    };
+    // 50 of 10 000 is 0.5 %: within a 1 % limit, over a 0.1 % one.
+    let ok = write("fixture-gap-ok", 1.0);
+    let bad = write("fixture-gap-bad", 0.1);
+    let ok = analyze(&Shot::open(&ok.path).unwrap(), &ReportOptions::default()).unwrap();
+    let bad = analyze(&Shot::open(&bad.path).unwrap(), &ReportOptions::default()).unwrap();
+
+    // The same data: the complete-enough shot keeps its rule's verdict, the other is
+    // invalid whatever the rule says.
+    let a_ok = ok.pulse_acceptance.as_ref().unwrap();
+    assert!(a_ok.invalid.is_none() && a_ok.passed == a_ok.result.passed, "{a_ok:?}");
+    let a_bad = bad.pulse_acceptance.as_ref().unwrap();
+    assert!(!a_bad.passed, "a shot over its missing-sample limit passed");
+    let why = a_bad.invalid.as_deref().unwrap();
+    assert!(why.starts_with("invalid: 50 samples missing on belt_load"), "{why}");
+    assert_eq!(bad.ending.invalid.as_deref(), Some(why));
+    assert_eq!(bad.ending.missing_samples, Some(100));
+    assert_eq!(ok.ending.missing_samples, Some(100));
+    let belt = bad.channels.iter().find(|c| c.name == "belt_load").unwrap();
+    assert_eq!(belt.missing_samples, Some(50));
+    assert!(
+        belt.notes.iter().any(|n| n.contains("50 of 10000 samples missing (counted by the host")
+            && n.contains("not valid for acceptance or scoring")),
+        "{:?}",
+        belt.notes
+    );
+
+    // The summary box says it, with the count; the valid one shows its count too.
+    let html = |r: &sled_report::Report| {
+        let page = sled_report::html::page(r, &[]);
+        let start = page.find("id=\"summary\"").unwrap();
+        let end = start + page[start..].find("</div>").unwrap();
+        (page[start..end].to_string(), page)
+    };
+    let (summary, page) = html(&bad);
+    assert!(summary.contains("Data INVALID for acceptance and scoring"), "{summary}");
+    assert!(summary.contains("50 samples missing on belt_load"), "{summary}");
+    assert!(summary.contains("INVALID</span>"), "{summary}");
+    assert!(!summary.contains("class=\"pass\""), "{summary}");
+    assert!(page.contains("<tr><th>missing samples</th><td class=\"n\">100</td></tr>"));
+    let (summary, _) = html(&ok);
+    assert!(summary.contains("Missing samples: 100 (belt_load 50, front_leg_vertical 50)"), "{summary}");
+
+    // The filled span is drawn as such in the belt-load figure.
+    let fig = bad.figures.iter().find(|f| f.id == "fig13_belt_load").unwrap();
+    let band = fig
+        .chart
+        .series
+        .iter()
+        .find(|s| s.style == sled_report::plot::LineStyle::Band)
+        .expect("no shaded span in the belt-load figure");
+    assert!(band.name.contains("interpolated across 50 missing samples"), "{}", band.name);
+}
+
+#[test]
+fn a_record_without_counts_says_they_were_not_counted() {
+    let f = common::standard();
+    let report = analyze(&Shot::open(&f.path).unwrap(), &ReportOptions::default()).unwrap();
+    assert_eq!(report.ending.missing_samples, None);
+    assert!(report.notes.iter().any(|n| n.contains("no sledctl.gaps in the record")));
+    let page = sled_report::html::page(&report, &[]);
+    assert!(page.contains("Missing samples: not counted in this record"));
+}

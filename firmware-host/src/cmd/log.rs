@@ -103,6 +103,7 @@ fn info(path: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
             "integrity": integrity,
             "lost_messages": rec.lost_messages(),
             "losses": rec.losses(),
+            "missing_samples": super::gaps::of_record(&rec).unwrap_or(None),
             "channels": rec.signals(),
             "topics": rec.topics().iter().map(|t| json!({
                 "topic": t.topic, "schema": t.schema, "kind": t.kind,
@@ -155,6 +156,7 @@ fn info(path: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    out.push_str(&super::gaps::info_lines(&rec));
     let signals = rec.signals();
     if !signals.is_empty() {
         let _ = writeln!(

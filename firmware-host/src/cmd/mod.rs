@@ -8,6 +8,7 @@ pub mod demo;
 pub mod design;
 pub mod export;
 pub mod filter;
+mod gaps;
 pub mod log;
 pub mod mock_rig;
 pub mod profile;

@@ -510,7 +510,9 @@ impl sled_host::tune::TuneObserver for Terminal {
                     .filter(|c| !c.ok)
                     .map(|c| c.name.as_str())
                     .collect();
-                if v.passed {
+                if let Some(why) = &v.invalid {
+                    format!("not judged on {} ({why})", v.rule)
+                } else if v.passed {
                     format!("meets {}", v.rule)
                 } else {
                     format!("misses {} ({})", v.rule, failed.join(", "))
@@ -590,6 +592,7 @@ pub fn json(r: &ShotResult, report: Option<&Path>, plan: &Plan) -> serde_json::V
         "setpoint_latency": r.setpoint_latency,
         "allocations_on_control_thread": r.allocations_on_control_thread,
         "preshot": r.preshot,
+        "missing_samples": r.missing_samples,
         "warnings": r.warnings,
     })
 }
@@ -617,7 +620,10 @@ pub fn summary(r: &ShotResult, report: Option<&Path>, report_error: Option<&str>
             o,
             "  pulse acceptance ({}): {}",
             v.rule,
-            if v.passed { "pass" } else { "FAIL" }
+            match &v.invalid {
+                Some(why) => format!("INVALID ({why})"),
+                None => v.word().to_string(),
+            }
         );
         for c in &v.checks {
             outln!(
@@ -651,6 +657,9 @@ pub fn summary(r: &ShotResult, report: Option<&Path>, report_error: Option<&str>
                 p.unit
             );
         }
+    }
+    if let Some(g) = &r.missing_samples {
+        o.push_str(&super::gaps::lines(g, "  missing: "));
     }
     if let Some(t) = &r.loop_timing {
         outln!(
