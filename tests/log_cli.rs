@@ -288,3 +288,85 @@ print(json.dumps(out))
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("not an MCAP file: it is a PNG image"));
 }
+
+#[test]
+fn log_info_prints_the_missing_samples_the_record_keeps() {
+    use sled_record::shot::{ChannelGaps, GapsMeta, META_GAPS, StreamGaps};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let gaps = GapsMeta {
+        method: "counted by the host".into(),
+        streams: vec![StreamGaps {
+            node: "seat_daq".into(),
+            class: "seat".into(),
+            sample_rate_hz: 5000.0,
+            received: 9_940,
+            missing_by_sequence: 50,
+            missing_by_time: 10,
+            duplicates: 2,
+            reordered: 1,
+            restarts: 1,
+            ..StreamGaps::default()
+        }],
+        channels: vec![ChannelGaps {
+            channel: "belt_load".into(),
+            node: "seat_daq".into(),
+            class: "seat".into(),
+            missing_samples: 60,
+            expected_samples: 10_000,
+            limit_pct: 0.1,
+        }],
+    };
+    let rec = record(d, "t-gaps");
+    rec.add_metadata_from(META_GAPS, &gaps).unwrap();
+    rec.finish(Outcome::Completed).unwrap();
+    record(d, "t-old").finish(Outcome::Completed).unwrap();
+    let path = d.join("t-gaps.mcap");
+
+    // The record keeps the counts exactly.
+    let back = Record::open(&path).unwrap();
+    assert_eq!(back.metadata_as::<GapsMeta>(META_GAPS).unwrap(), Some(gaps));
+
+    let info = stdout(&sledctl(&["log", "info", path.to_str().unwrap()]));
+    assert!(
+        info.contains("missing     60 samples missing in 1 of 1 channels"),
+        "{info}"
+    );
+    let seat = info
+        .lines()
+        .find(|l| l.trim_start().starts_with("seat_daq"))
+        .unwrap_or_else(|| panic!("no seat_daq line in\n{info}"));
+    assert!(
+        seat.contains("60 of 10000 samples (0.60 %, limit 0.1 % for seat channels) OVER")
+            && seat.contains("50 by counter, 10 by node time")
+            && seat.contains("2 duplicate blocks, 1 reordered blocks, 1 restarts")
+            && seat.ends_with(": belt_load"),
+        "{seat}"
+    );
+    assert!(
+        info.contains("invalid: 60 samples missing on belt_load (0.60 % > 0.1 % allowed for seat channels): not valid for acceptance or scoring"),
+        "{info}"
+    );
+    let js: serde_json::Value = serde_json::from_str(&stdout(&sledctl(&[
+        "log",
+        "info",
+        "--json",
+        path.to_str().unwrap(),
+    ])))
+    .unwrap();
+    assert_eq!(js["missing_samples"]["channels"][0]["missing_samples"], 60);
+    assert_eq!(js["missing_samples"]["streams"][0]["restarts"], 1);
+
+    // A record from before the counts says so, and its JSON has null.
+    let old = d.join("t-old.mcap");
+    let info = stdout(&sledctl(&["log", "info", old.to_str().unwrap()]));
+    assert!(info.contains("missing     not counted"), "{info}");
+    let js: serde_json::Value = serde_json::from_str(&stdout(&sledctl(&[
+        "log",
+        "info",
+        "--json",
+        old.to_str().unwrap(),
+    ])))
+    .unwrap();
+    assert!(js["missing_samples"].is_null());
+}

@@ -29,7 +29,8 @@ pub mod walk;
 pub use channel::{Calibration, Cfc, ChannelConfig, ChannelSource, SimOutput, SledSignal};
 pub use error::{ConfigError, Diagnostic};
 pub use rig::{
-    CanConfig, CanMode, ControlConfig, DataAcceptance, NodeConfig, NodeKind, RigConfig, SledConfig, Transport,
+    CanConfig, CanMode, ControlConfig, DataAcceptance, NodeConfig, NodeKind, RigConfig, SledConfig,
+    Transport,
 };
 pub use seat::SeatPreset;
 pub use source::Source;

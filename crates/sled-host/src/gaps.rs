@@ -169,7 +169,8 @@ impl GapCounter {
             SeqEvent::Old => {
                 if let Some(i) = self.skipped.iter().position(|(s, _)| *s == seq) {
                     let (_, n) = self.skipped.remove(i).unwrap_or((seq, sets));
-                    self.counts.missing_by_sequence = self.counts.missing_by_sequence.saturating_sub(n);
+                    self.counts.missing_by_sequence =
+                        self.counts.missing_by_sequence.saturating_sub(n);
                     self.counts.received += sets;
                     self.counts.reordered += 1;
                     Block::Late
@@ -244,7 +245,11 @@ pub fn gaps_meta(map: &ChannelMap, streams: &[StreamGaps], limits: &DataAcceptan
     let mut channels = Vec::new();
     if let Some(sled) = streams.first() {
         // The sled group always records these three (sled_record::shot).
-        for name in [layout::SLED_ACCEL, layout::SLED_VELOCITY, layout::SLED_POSITION] {
+        for name in [
+            layout::SLED_ACCEL,
+            layout::SLED_VELOCITY,
+            layout::SLED_POSITION,
+        ] {
             channels.push(channel(name, sled));
         }
     }
@@ -292,8 +297,14 @@ mod tests {
         let blocks: Vec<_> = (0..30_000).map(|i| block(i, 16_000_000, 150)).collect();
         assert!(feed(&mut c, &blocks).iter().all(|b| *b == Block::New));
         let g = c.counts();
-        assert_eq!((g.received, g.missing(), g.expected()), (210_000, 0, 210_000));
-        assert_eq!((g.duplicates, g.reordered, g.restarts, g.clock_jumps), (0, 0, 0, 0));
+        assert_eq!(
+            (g.received, g.missing(), g.expected()),
+            (210_000, 0, 210_000)
+        );
+        assert_eq!(
+            (g.duplicates, g.reordered, g.restarts, g.clock_jumps),
+            (0, 0, 0, 0)
+        );
     }
 
     #[test]
@@ -348,7 +359,10 @@ mod tests {
         assert_eq!(got[8], Block::Late);
         assert_eq!(got[14], Block::Late);
         let g = c.counts();
-        assert_eq!((g.received, g.missing(), g.reordered, g.restarts), (140, 0, 3, 0));
+        assert_eq!(
+            (g.received, g.missing(), g.reordered, g.restarts),
+            (140, 0, 3, 0)
+        );
         // Block 13 (skipped at 14, then received) counts as reordered too.
     }
 
@@ -443,7 +457,11 @@ mod tests {
             let sets = d.kind.sets() as u64;
             let span_us = sets * 1_000_000 / d.config_rate_hz as u64;
             // The dummy node loses one block of 100 (1 %), the seat node none.
-            let lose = if d.kind == crate::channels::DaqKind::Dummy { 50 } else { 1000 };
+            let lose = if d.kind == crate::channels::DaqKind::Dummy {
+                50
+            } else {
+                1000
+            };
             for k in (0..100u64).filter(|k| *k != lose) {
                 g.observe(k, k * span_us, sets, (k + 1) * span_us * 1000);
             }
@@ -470,7 +488,10 @@ mod tests {
         let meta = gaps_meta(&map, &streams, &strict);
         let why = meta.invalid().unwrap();
         assert!(why.starts_with("invalid: "), "{why}");
-        assert!(why.contains(&format!("samples missing on {}", dummy.channel)), "{why}");
+        assert!(
+            why.contains(&format!("samples missing on {}", dummy.channel)),
+            "{why}"
+        );
         assert!(!why.contains("sled_accel"), "{why}");
     }
 }

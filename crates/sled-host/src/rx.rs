@@ -14,6 +14,27 @@
 //! - counts the samples missing from each node's stream ([`crate::gaps`]:
 //!   sequence counters and node times; duplicated blocks are not recorded
 //!   twice), for the record's `sledctl.gaps` and the shot's validity;
+//!
+//!   Where the report's "sled_accel: 2373 missing samples filled by linear
+//!   interpolation" with "lost messages 0" came from (a demo on a loaded
+//!   machine): not lost frames, and not a rate mismatch (SLED_Motion is sent
+//!   once per mock tick at the 1 kHz the rig file says). The mock rig's loop
+//!   skips the deadlines it wakes too late for and steps the physics over
+//!   them at once; its sled node sends one frame per tick it runs, with the
+//!   next counter value. Every skipped tick is a sample the sled never took:
+//!   the counter shows nothing, the node time steps by two or more periods,
+//!   and the report's uniform grid (`sled_report::signal::uniform`) finds the
+//!   hole. The DAQ nodes sample on every physics step (catch-up included), so
+//!   their node times have no holes; their few hundred grid gaps per channel
+//!   are from the time base: each set is placed at its block's node stamp
+//!   plus k periods, mapped through the node's clock fit (refitted at every
+//!   sync, receive times before the first fit), and a mapped time off the
+//!   10 kHz grid by more than 5 % of a step sends the whole channel through
+//!   linear resampling, where a step over 1.5 periods is left a hole. The
+//!   counts here are from node times and counters, so they hold the first
+//!   kind and not the second (seen 2026-12-19: a demo whose mock rig ran 4
+//!   ticks late had 4 missing by node time, the report's grid 6 on
+//!   sled_accel and 0 on the DAQ channels, whose stamps were off the grid).
 //! - passes the newest values to the control thread through its bounded
 //!   lock-free queue ([`RxToCtl`]) and what the supervisor needs (status,
 //!   profile status, heartbeats, pre-shot sample sets) through a channel.

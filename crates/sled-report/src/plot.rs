@@ -392,7 +392,8 @@ impl LineChart {
                 let fill = RGBColor(r, g, b).mix(0.25).filled();
                 chart
                     .draw_series(
-                        points.map(|(a, b)| Rectangle::new([(a.max(x0), y0), (b.min(x1), y1)], fill)),
+                        points
+                            .map(|(a, b)| Rectangle::new([(a.max(x0), y0), (b.min(x1), y1)], fill)),
                     )
                     .map_err(draw_error)?
                     .label(&s.name)

@@ -393,19 +393,27 @@ fn a_shot_with_too_many_missing_samples_is_invalid_never_a_pass_and_shows_the_co
     // The same data: the complete-enough shot keeps its rule's verdict, the other is
     // invalid whatever the rule says.
     let a_ok = ok.pulse_acceptance.as_ref().unwrap();
-    assert!(a_ok.invalid.is_none() && a_ok.passed == a_ok.result.passed, "{a_ok:?}");
+    assert!(
+        a_ok.invalid.is_none() && a_ok.passed == a_ok.result.passed,
+        "{a_ok:?}"
+    );
     let a_bad = bad.pulse_acceptance.as_ref().unwrap();
     assert!(!a_bad.passed, "a shot over its missing-sample limit passed");
     let why = a_bad.invalid.as_deref().unwrap();
-    assert!(why.starts_with("invalid: 50 samples missing on belt_load"), "{why}");
+    assert!(
+        why.starts_with("invalid: 50 samples missing on belt_load"),
+        "{why}"
+    );
     assert_eq!(bad.ending.invalid.as_deref(), Some(why));
     assert_eq!(bad.ending.missing_samples, Some(100));
     assert_eq!(ok.ending.missing_samples, Some(100));
     let belt = bad.channels.iter().find(|c| c.name == "belt_load").unwrap();
     assert_eq!(belt.missing_samples, Some(50));
     assert!(
-        belt.notes.iter().any(|n| n.contains("50 of 10000 samples missing (counted by the host")
-            && n.contains("not valid for acceptance or scoring")),
+        belt.notes.iter().any(
+            |n| n.contains("50 of 10000 samples missing (counted by the host")
+                && n.contains("not valid for acceptance or scoring")
+        ),
         "{:?}",
         belt.notes
     );
@@ -418,23 +426,40 @@ fn a_shot_with_too_many_missing_samples_is_invalid_never_a_pass_and_shows_the_co
         (page[start..end].to_string(), page)
     };
     let (summary, page) = html(&bad);
-    assert!(summary.contains("Data INVALID for acceptance and scoring"), "{summary}");
-    assert!(summary.contains("50 samples missing on belt_load"), "{summary}");
+    assert!(
+        summary.contains("Data INVALID for acceptance and scoring"),
+        "{summary}"
+    );
+    assert!(
+        summary.contains("50 samples missing on belt_load"),
+        "{summary}"
+    );
     assert!(summary.contains("INVALID</span>"), "{summary}");
     assert!(!summary.contains("class=\"pass\""), "{summary}");
     assert!(page.contains("<tr><th>missing samples</th><td class=\"n\">100</td></tr>"));
     let (summary, _) = html(&ok);
-    assert!(summary.contains("Missing samples: 100 (belt_load 50, front_leg_vertical 50)"), "{summary}");
+    assert!(
+        summary.contains("Missing samples: 100 (belt_load 50, front_leg_vertical 50)"),
+        "{summary}"
+    );
 
     // The filled span is drawn as such in the belt-load figure.
-    let fig = bad.figures.iter().find(|f| f.id == "fig13_belt_load").unwrap();
+    let fig = bad
+        .figures
+        .iter()
+        .find(|f| f.id == "fig13_belt_load")
+        .unwrap();
     let band = fig
         .chart
         .series
         .iter()
         .find(|s| s.style == sled_report::plot::LineStyle::Band)
         .expect("no shaded span in the belt-load figure");
-    assert!(band.name.contains("interpolated across 50 missing samples"), "{}", band.name);
+    assert!(
+        band.name.contains("interpolated across 50 missing samples"),
+        "{}",
+        band.name
+    );
 }
 
 #[test]
@@ -442,7 +467,12 @@ fn a_record_without_counts_says_they_were_not_counted() {
     let f = common::standard();
     let report = analyze(&Shot::open(&f.path).unwrap(), &ReportOptions::default()).unwrap();
     assert_eq!(report.ending.missing_samples, None);
-    assert!(report.notes.iter().any(|n| n.contains("no sledctl.gaps in the record")));
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("no sledctl.gaps in the record"))
+    );
     let page = sled_report::html::page(&report, &[]);
     assert!(page.contains("Missing samples: not counted in this record"));
 }

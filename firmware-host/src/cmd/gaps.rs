@@ -45,7 +45,10 @@ pub fn lines(g: &GapsMeta, label: &str) -> String {
             .filter(|c| c.node == s.node)
             .map(|c| c.channel.as_str())
             .collect();
-        let over = g.channels.iter().any(|c| c.node == s.node && c.over_limit());
+        let over = g
+            .channels
+            .iter()
+            .any(|c| c.node == s.node && c.over_limit());
         let limit = g
             .channels
             .iter()
