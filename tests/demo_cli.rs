@@ -25,6 +25,13 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
     assert_eq!(v["outcome"], "completed", "{stderr}");
     assert!(v["abort_reason"].is_null());
     assert_eq!(v["acceptance"]["passed"], true, "{}", v["acceptance"]);
+    // The host's missing-sample counts, one per recorded channel (the sled's three included).
+    let gaps = v["missing_samples"]["channels"].as_array().unwrap();
+    assert!(
+        gaps.iter().any(|c| c["channel"] == "sled_accel" && c["limit_pct"] == 2.0),
+        "{}",
+        v["missing_samples"]
+    );
 
     // Peaks measured and simulated by channel, the load cells in lbf.
     for ch in [
