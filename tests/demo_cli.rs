@@ -28,7 +28,8 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
     // The host's missing-sample counts, one per recorded channel (the sled's three included).
     let gaps = v["missing_samples"]["channels"].as_array().unwrap();
     assert!(
-        gaps.iter().any(|c| c["channel"] == "sled_accel" && c["limit_pct"] == 2.0),
+        gaps.iter()
+            .any(|c| c["channel"] == "sled_accel" && c["limit_pct"] == 2.0),
         "{}",
         v["missing_samples"]
     );
