@@ -11,6 +11,30 @@
 //! - converts DAQ counts into engineering units ([`crate::channels`]),
 //!   removes the pre-shot zero offsets, and records decoded channels
 //!   (`/measured/sled`, `/measured/<node>`) at the mapped times;
+//! - counts the samples missing from each node's stream ([`crate::gaps`]:
+//!   sequence counters and node times; duplicated blocks are not recorded
+//!   twice), for the record's `sledctl.gaps` and the shot's validity;
+//!
+//!   Where the report's "sled_accel: 2373 missing samples filled by linear
+//!   interpolation" with "lost messages 0" came from (a demo on a loaded
+//!   machine): not lost frames, and not a rate mismatch (SLED_Motion is sent
+//!   once per mock tick at the 1 kHz the rig file says). The mock rig's loop
+//!   skips the deadlines it wakes too late for and steps the physics over
+//!   them at once; its sled node sends one frame per tick it runs, with the
+//!   next counter value. Every skipped tick is a sample the sled never took:
+//!   the counter shows nothing, the node time steps by two or more periods,
+//!   and the report's uniform grid (`sled_report::signal::uniform`) finds the
+//!   hole. The DAQ nodes sample on every physics step (catch-up included), so
+//!   their node times have no holes; their few hundred grid gaps per channel
+//!   are from the time base: each set is placed at its block's node stamp
+//!   plus k periods, mapped through the node's clock fit (refitted at every
+//!   sync, receive times before the first fit), and a mapped time off the
+//!   10 kHz grid by more than 5 % of a step sends the whole channel through
+//!   linear resampling, where a step over 1.5 periods is left a hole. The
+//!   counts here are from node times and counters, so they hold the first
+//!   kind and not the second (seen 2026-12-19: a demo whose mock rig ran 4
+//!   ticks late had 4 missing by node time, the report's grid 6 on
+//!   sled_accel and 0 on the DAQ channels, whose stamps were off the grid).
 //! - passes the newest values to the control thread through its bounded
 //!   lock-free queue ([`RxToCtl`]) and what the supervisor needs (status,
 //!   profile status, heartbeats, pre-shot sample sets) through a channel.
@@ -34,6 +58,7 @@ use sled_protocol::{Decoder, Message};
 use sled_record::{CanBus, CanFrame, FrameFlags, Producer, SignalGroup};
 
 use crate::channels::{ChannelMap, DaqKind};
+use crate::gaps::{Block, GapCounter};
 use crate::msg::{Live, MAX_INPUTS, RxToCtl, SledStatusLite};
 
 const G: f64 = 9.80665;
@@ -104,6 +129,8 @@ pub struct RxSummary {
     pub decode_detail: String,
     /// Frames lost by sequence counter, per node (sled motion, then DAQ nodes).
     pub seq_lost: Vec<(String, u64)>,
+    /// Samples missing from each node's stream (the sled, then the DAQ nodes).
+    pub gaps: Vec<sled_record::shot::StreamGaps>,
     /// Stamps mapped by the receive time because the node's clock had no fit yet.
     pub time_fallbacks: u64,
     pub clocks: Vec<ClockSummary>,
@@ -224,6 +251,8 @@ struct Rx {
     clocks: Vec<NodeClock>,
     locked: Vec<bool>,
     seq: Vec<SeqTracker>,
+    /// Missing samples per stream, indexed like `clocks`.
+    gaps: Vec<GapCounter>,
     zeros: Vec<f64>,
     daq_groups: Vec<Option<SignalGroup>>,
     collect: bool,
@@ -239,6 +268,14 @@ impl Rx {
         let mut seq = vec![SeqTracker::new(16)];
         seq.extend(map.daq.iter().map(|_| SeqTracker::new(8)));
         let rate_hz = map.daq.iter().map(|d| d.config_rate_hz).collect();
+        // SLED_Motion: 16-bit counter, 32-bit µs node time; DAQ blocks: 8-bit
+        // counter, 24-bit µs node time of the first set (the DBC's).
+        let mut gaps = vec![GapCounter::new("sled", "sled", 16, 32, map.sled_rate_hz)];
+        gaps.extend(
+            map.daq
+                .iter()
+                .map(|d| GapCounter::new(&d.name, d.kind.class(), 8, 24, d.config_rate_hz)),
+        );
         let n = map.channels.len();
         Rx {
             decoder: Decoder::new(),
@@ -246,6 +283,7 @@ impl Rx {
             clocks: vec![NodeClock::default(); nodes],
             locked: vec![false; nodes],
             seq,
+            gaps,
             zeros: vec![0.0; n],
             daq_groups: vec![None; map.daq.len()],
             collect: false,
@@ -304,6 +342,12 @@ impl Rx {
                 }
             }
             RxCommand::RecordDaq(groups) => {
+                // The DAQ streams are counted over what the record holds of them.
+                for (i, g) in groups.iter().enumerate() {
+                    if let (Some(_), Some(c)) = (g, self.gaps.get_mut(1 + i)) {
+                        c.restart_count();
+                    }
+                }
                 self.daq_groups = groups;
                 self.collect = false;
                 let _ = self.io.to_sup.send(RxReport::DaqRecording);
@@ -369,6 +413,8 @@ impl Rx {
             }
             Message::SledMotion(m) => {
                 self.seq[0].observe(u64::from(m.seq));
+                let block =
+                    self.gaps[0].observe(u64::from(m.seq), u64::from(m.node_time_us), 1, rx_ns);
                 let meas_ns =
                     match self.clocks[0].host_ns(u64::from(m.node_time_us), 32, rx_ns as i64) {
                         Some(t) if t.is_finite() && t > 0.0 => t as u64,
@@ -384,12 +430,17 @@ impl Rx {
                     velocity_mps: m.velocity_mps,
                     position_m: m.position_m,
                 });
-                if let Some(rec) = self.io.record.as_mut() {
+                if let Some(rec) = self.io.record.as_mut()
+                    && block != Block::Duplicate
+                {
                     let res = rec.producer.push_row(
                         rec.sled,
                         meas_ns,
                         &[m.accel_mps2 / G, m.velocity_mps, m.position_m],
                     );
+                    if res == Err(sled_record::PushError::Full) {
+                        self.gaps[0].recorder_dropped(1);
+                    }
                     self.drop_count(res);
                 }
                 let t = self.t_s(meas_ns);
@@ -447,6 +498,7 @@ impl Rx {
         self.sync_reply(1 + node, sync_seq, sync_rx_us, rx_ns);
         if rate > 0 {
             self.rate_hz[node] = f64::from(rate);
+            self.gaps[1 + node].set_rate(f64::from(rate));
         }
         let _ = self.io.to_ctl.push(RxToCtl::DaqHeartbeat {
             rx_ns,
@@ -479,6 +531,12 @@ impl Rx {
             return;
         };
         self.seq[1 + node].observe(u64::from(seq));
+        let block =
+            self.gaps[1 + node].observe(u64::from(seq), u64::from(stamp), sets.len() as u64, rx_ns);
+        if block == Block::Duplicate {
+            // Its samples are recorded already; twice would be two values at one time.
+            return;
+        }
         let rate = self.rate_hz[node];
         if rate.is_nan() || rate <= 0.0 {
             return;
@@ -529,6 +587,7 @@ impl Rx {
             {
                 let res = rec.producer.push_row(*group, t_ns, &self.row);
                 if res == Err(sled_record::PushError::Full) {
+                    self.gaps[1 + node].recorder_dropped(1);
                     self.sum.record_drops += 1;
                     self.io.live.lost_elsewhere.fetch_add(1, Ordering::Relaxed);
                 }
@@ -553,6 +612,7 @@ impl Rx {
             .enumerate()
             .map(|(i, s)| (self.node_name(i), s.lost))
             .collect();
+        self.sum.gaps = self.gaps.iter().map(|g| g.counts().clone()).collect();
         let now = sled_can::clock::monotonic_now().as_nanos() as i64;
         self.sum.clocks = self
             .clocks
