@@ -263,8 +263,13 @@ fn fire_without_arm_is_refused_by_the_sled() {
             if !fired && st.state == SledState::Idle {
                 fired = true;
                 send(&|| {
-                    let f =
-                        sled_protocol::msg::HostFire::sealed(0x1234_5678, st.arm_session).unwrap();
+                    let f = sled_protocol::msg::HostFire::signed(
+                        &sled_protocol::secoc::RigKey::TEST,
+                        0x1234_5678,
+                        st.arm_session,
+                        st.challenge,
+                    )
+                    .unwrap();
                     sled_protocol::CanMessage::to_frame(&f).unwrap()
                 });
             } else if fired && st.reject_count > 0 {

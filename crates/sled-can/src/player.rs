@@ -7,11 +7,22 @@
 //! at `start + offset` with absolute-deadline sleeps on the injected
 //! [`Clock`] (never relative sleeps, which would add up every wake-up's
 //! lateness over a test), and measures how late each send was.
+//!
+//! [`leave_out_host_frames`] (pure) takes out, by default, every frame the
+//! DBC says the host sends: arm, fire, abort, reset, state requests, time
+//! sync, setpoints, profile upload and heartbeats. A replayed command is
+//! never what a rig should act on, and a replayed host heartbeat would feed
+//! a live sled's watchdog for a host that is gone. The rig refuses a
+//! replayed arm or fire anyway (challenge and key, docs/protocol.md); the
+//! others it cannot tell from the live host's, so they stay off the bus
+//! unless asked for.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use sled_protocol::Frame;
+use std::collections::BTreeMap;
+
+use sled_protocol::{Database, Frame};
 
 use crate::clock::{Clock, Timestamp};
 use crate::transport::{Error, Transport};
@@ -47,6 +58,55 @@ pub fn schedule(
             frame,
         })
         .collect())
+}
+
+/// The host's frames a playback left out, by message name.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct LeftOut {
+    pub total: u64,
+    pub by_message: BTreeMap<String, u64>,
+}
+
+impl LeftOut {
+    /// `12 HOST_Heartbeat, 1 HOST_Arm, …`, most first.
+    pub fn describe(&self) -> String {
+        let mut v: Vec<(&String, &u64)> = self.by_message.iter().collect();
+        v.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+        v.iter()
+            .map(|(m, n)| format!("{n} {m}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// Splits off the frames whose message the database says the host sends
+/// (transmitter `HOST`), counting them; the rest keep their order.
+pub fn leave_out_host_frames(
+    frames: Vec<(u64, Frame)>,
+    db: &Database,
+) -> (Vec<(u64, Frame)>, LeftOut) {
+    let host: Vec<(u32, bool, &str)> = db
+        .messages
+        .iter()
+        .filter(|m| m.sender == "HOST")
+        .map(|m| (m.id, m.extended, m.name.as_str()))
+        .collect();
+    let mut left = LeftOut::default();
+    let mut kept = Vec::with_capacity(frames.len());
+    for (t, f) in frames {
+        let id = f.id();
+        match host
+            .iter()
+            .find(|(raw, ext, _)| *raw == id.raw() && *ext == id.is_extended())
+        {
+            Some((_, _, name)) => {
+                left.total += 1;
+                *left.by_message.entry((*name).to_string()).or_default() += 1;
+            }
+            None => kept.push((t, f)),
+        }
+    }
+    (kept, left)
 }
 
 /// What a playback did.
@@ -129,6 +189,38 @@ mod tests {
     use crate::clock::ManualClock;
     use crate::vbus::Vbus;
     use crate::{CanId, OpenOptions};
+
+    #[test]
+    fn host_frames_are_left_out_and_counted() {
+        use sled_protocol::CanMessage;
+        use sled_protocol::msg::{HostArm, HostFire, HostHeartbeat, HostState, SledStatus};
+        let db = sled_protocol::builtin().unwrap();
+        let k = sled_protocol::secoc::RigKey::TEST;
+        let arm = HostArm::signed(&k, 1, 2, 30, 3).unwrap();
+        let fire = HostFire::signed(&k, 1, 2, 3).unwrap();
+        let hb = HostHeartbeat {
+            counter: 0,
+            host_state: HostState::Armed,
+            protocol_version: 2,
+        };
+        let status = SledStatus::default().to_frame().unwrap();
+        let frames = vec![
+            (1, hb.to_frame().unwrap()),
+            (2, status.clone()),
+            (3, arm.to_frame().unwrap()),
+            (4, hb.to_frame().unwrap()),
+            (5, fire.to_frame().unwrap()),
+            (6, status.clone()),
+        ];
+        let (kept, left) = leave_out_host_frames(frames, db);
+        assert_eq!(kept, vec![(2, status.clone()), (6, status)]);
+        assert_eq!(left.total, 4);
+        assert_eq!(left.describe(), "2 HOST_Heartbeat, 1 HOST_Arm, 1 HOST_Fire");
+        // Every message the host sends is covered, and no node's.
+        for m in &db.messages {
+            assert_eq!(m.sender == "HOST", m.name.starts_with("HOST_"), "{}", m.name);
+        }
+    }
 
     fn frame(id: u16) -> Frame {
         Frame::classic(CanId::standard(id).unwrap(), &[id as u8]).unwrap()

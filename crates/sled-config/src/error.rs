@@ -46,6 +46,14 @@ pub enum ConfigError {
     /// A pulse reference does not resolve (unknown id, bad parameters).
     #[error(transparent)]
     Pulse(#[from] sled_pulse::PulseError),
+    /// The rig key (`[security] key_file`) cannot be used.
+    #[error("{path}: security.key_file: {problem}")]
+    Key {
+        /// The key file.
+        path: String,
+        /// What is wrong and what to do.
+        problem: String,
+    },
     /// The file could not be read.
     #[error("cannot read {path}")]
     Io {
@@ -69,7 +77,7 @@ impl ConfigError {
     pub fn diagnostics(&self) -> &[Diagnostic] {
         match self {
             ConfigError::Invalid(d) => d,
-            ConfigError::Io { .. } | ConfigError::Pulse(_) => &[],
+            ConfigError::Io { .. } | ConfigError::Pulse(_) | ConfigError::Key { .. } => &[],
         }
     }
 }

@@ -16,6 +16,7 @@
 pub mod builtin;
 pub mod channel;
 mod error;
+pub mod key;
 pub mod load;
 pub mod mock;
 pub mod protocol;
@@ -29,7 +30,8 @@ pub mod walk;
 pub use channel::{Calibration, Cfc, ChannelConfig, ChannelSource, SimOutput, SledSignal};
 pub use error::{ConfigError, Diagnostic};
 pub use rig::{
-    CanConfig, CanMode, ControlConfig, NodeConfig, NodeKind, RigConfig, SledConfig, Transport,
+    CanConfig, CanMode, ControlConfig, KeySource, NodeConfig, NodeKind, RigConfig, SledConfig,
+    Transport,
 };
 pub use seat::SeatPreset;
 pub use source::Source;

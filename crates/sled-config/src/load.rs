@@ -40,7 +40,16 @@ fn diag(
 
 /// Loads a rig file.
 pub fn load_rig(path: &Path) -> Result<RigConfig, ConfigError> {
-    crate::parse_rig(&name(path), &read(path)?)
+    let mut rig = crate::parse_rig(&name(path), &read(path)?)?;
+    // A relative key file is relative to the rig file.
+    if let crate::rig::KeySource::File(f) = &rig.key
+        && f.is_relative()
+        && !f.starts_with("~")
+        && let Some(dir) = path.parent()
+    {
+        rig.key = crate::rig::KeySource::File(dir.join(f));
+    }
+    Ok(rig)
 }
 
 /// Loads a seat preset file.
@@ -280,7 +289,9 @@ fn check_test_refs(
                 format!("{what} has {} problem(s), listed below", d.len()),
                 d,
             ),
-            ConfigError::Pulse(e) => (format!("{what}: {e}"), Vec::new()),
+            e @ (ConfigError::Pulse(_) | ConfigError::Key { .. }) => {
+                (format!("{what}: {e}"), Vec::new())
+            }
         };
         out.push(diag(src.name(), line, col, &format!("test.{key}"), summary));
         out.extend(inner);

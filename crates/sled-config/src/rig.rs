@@ -14,6 +14,11 @@
 //!             stroke_margin, carriage_mass, payload_mass, max_thrust,
 //!             braking_decel, coast, post_hold
 //! [[channel]] see crate::channel
+//! [security]  key_file: the rig key shared with the sled node (32 hex
+//!             digits, owner-only permissions; `~/` is the home directory,
+//!             a relative path is relative to the rig file); or key =
+//!             "test": the public test key, on a `vbus:` interface only
+//!             (also the default there). See crate::key.
 //! [mock]      the mock rig's own section (crate::mock)
 //! ```
 //!
@@ -140,6 +145,17 @@ pub struct SledConfig {
     pub post_hold_s: f64,
 }
 
+/// Where the rig key (HOST_Arm/HOST_Fire authentication) comes from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum KeySource {
+    /// The public test key of the userspace virtual bus.
+    Test,
+    /// A key file: as written in the rig file, then resolved by
+    /// [`crate::load::load_rig`] (relative to the rig file) and by
+    /// [`crate::key::read_key`] (`~/`).
+    File(std::path::PathBuf),
+}
+
 /// A rig file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigConfig {
@@ -159,6 +175,8 @@ pub struct RigConfig {
     pub channels: Vec<ChannelConfig>,
     /// The mock rig's section, when present.
     pub mock: Option<MockSection>,
+    /// The rig key's source (`[security]`).
+    pub key: KeySource,
 }
 
 impl RigConfig {
@@ -307,6 +325,56 @@ fn parse_control(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> Option<ControlC
         arm_window_s: arm?.value,
         pre_shot_hold_s: hold?.value,
     })
+}
+
+/// `[security]`: the rig key. `vbus`: whether the interface is the
+/// userspace virtual bus (`None`: the interface itself is in error).
+fn parse_security(
+    t: Option<Table<'_, '_>>,
+    ctx: &mut Ctx<'_>,
+    vbus: Option<bool>,
+    root_span: std::ops::Range<usize>,
+) -> Option<KeySource> {
+    let Some(mut t) = t else {
+        if vbus == Some(false) {
+            ctx.error(&root_span, "security.key_file", "missing: a rig on a SocketCAN interface needs the key it shares with its sled node (`[security] key_file = \"~/.config/sledctl/keys/NAME.key\"`, 32 hex digits, chmod 600; see docs/safety.md)");
+            return None;
+        }
+        return Some(KeySource::Test);
+    };
+    let file = t.opt_string(ctx, "key_file");
+    let key = t.opt_string(ctx, "key");
+    let span = t.span();
+    t.finish(ctx);
+    match (file, key) {
+        (Some(f), None) if f.value.trim().is_empty() => {
+            ctx.error(&f.span, "security.key_file", "empty: expected the path of the rig's key file");
+            None
+        }
+        (Some(f), None) => Some(KeySource::File(f.value.into())),
+        (None, Some(k)) if k.value == "test" => {
+            if vbus == Some(false) {
+                ctx.error(&k.span, "security.key", "the public test key is accepted on a `vbus:` interface only: anyone can sign with it; give this rig its own key_file");
+                return None;
+            }
+            Some(KeySource::Test)
+        }
+        (None, Some(k)) => {
+            ctx.error(&k.span, "security.key", format!("`{}`: the only key written in a rig file is \"test\" (the public test key of the virtual bus); a real key goes in key_file", k.value));
+            None
+        }
+        (Some(f), Some(_)) => {
+            ctx.error(&f.span, "security", "give key_file or key, not both");
+            None
+        }
+        (None, None) => {
+            if vbus == Some(false) {
+                ctx.error(&span, "security.key_file", "missing: a rig on a SocketCAN interface needs its key file");
+                return None;
+            }
+            Some(KeySource::Test)
+        }
+    }
 }
 
 /// Where a node's id and kind are, for cross-node checks.
@@ -615,6 +683,11 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
     let mock = root
         .opt_table(ctx, "mock")
         .and_then(|t| mock::parse(t, ctx, &node_kinds, &channels));
+    let vbus = can
+        .as_ref()
+        .map(|c| matches!(c.transport, Transport::VirtualBus { .. }));
+    let root_span = root.span();
+    let key = parse_security(root.opt_table(ctx, "security"), ctx, vbus, root_span);
     root.finish(ctx);
     if !node_ok || !channels_ok {
         return None;
@@ -628,5 +701,6 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         sled: sled?,
         channels,
         mock: if ctx.has_errors() { None } else { mock },
+        key: key?,
     })
 }

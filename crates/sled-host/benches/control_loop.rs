@@ -279,8 +279,8 @@ fn one(rate_hz: u32, seconds: f64, loaded: bool) -> Outcome {
 
     std::thread::sleep(Duration::from_millis(200));
     let _ = cmd_p.push(CtlCommand::Fire {
-        token: 1,
-        session: 1,
+        fire: sled_protocol::msg::HostFire::signed(&sled_protocol::secoc::RigKey::TEST, 1, 1, 1)
+            .expect("a fire frame"),
         at_ns: rt::monotonic_ns() + 20_000_000,
     });
     let until = Instant::now() + Duration::from_secs_f64(seconds);

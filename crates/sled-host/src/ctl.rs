@@ -123,11 +123,7 @@ pub enum Phase {
     /// Heartbeats, time sync, watchdog; waiting for a fire.
     Standby,
     /// The fire goes out at the first tick at or after `at_ns`.
-    FirePending {
-        token: u32,
-        session: u16,
-        at_ns: u64,
-    },
+    FirePending { fire: HostFire, at_ns: u64 },
     /// Flying the profile from `fire_tick`.
     Flying {
         fire_tick: u64,
@@ -366,17 +362,9 @@ impl Controller {
     pub fn on_command(&mut self, cmd: CtlCommand, now_ns: u64, out: &mut Outbox) {
         match cmd {
             CtlCommand::SetBaseState(s) => self.base_state = s,
-            CtlCommand::Fire {
-                token,
-                session,
-                at_ns,
-            } => {
+            CtlCommand::Fire { fire, at_ns } => {
                 if matches!(self.phase, Phase::Standby) {
-                    self.phase = Phase::FirePending {
-                        token,
-                        session,
-                        at_ns,
-                    };
+                    self.phase = Phase::FirePending { fire, at_ns };
                 }
             }
             CtlCommand::Abort { reason } => self.begin_abort(reason, now_ns, out),
@@ -476,14 +464,10 @@ impl Controller {
         }
 
         // Fire at the planned tick.
-        if let Phase::FirePending {
-            token,
-            session,
-            at_ns,
-        } = self.phase
+        if let Phase::FirePending { fire, at_ns } = self.phase
             && deadline_ns >= at_ns
         {
-            match HostFire::sealed(token, session).and_then(|m| m.to_frame()) {
+            match fire.to_frame() {
                 Ok(f) => {
                     out.frame(f);
                     self.phase = Phase::Flying {
@@ -1028,7 +1012,13 @@ mod tests {
             reject_count: 0,
             arm_session: 7,
             arm_remaining_s: 0.0,
+            challenge: 0,
         }
+    }
+
+    /// A fire as the supervisor signs it.
+    fn test_fire(token: u32, session: u16) -> HostFire {
+        HostFire::signed(&sled_protocol::secoc::RigKey::TEST, token, session, 0x0123_4567).unwrap()
     }
 
     /// A 100-sample profile: 20 hold, 30 pulse at 50 m/s², 30 brake, 20 rest.
@@ -1127,8 +1117,7 @@ mod tests {
         }
         let at = s.t + 2 * P;
         s.command(CtlCommand::Fire {
-            token: 0xABCD,
-            session: 7,
+            fire: test_fire(0xABCD, 7),
             at_ns: at,
         });
         s.command(CtlCommand::SetBaseState(HostState::Firing));
@@ -1173,8 +1162,7 @@ mod tests {
         // Firing already, but the heartbeats until the fire must say Armed.
         let at = s.t + 13 * P;
         s.command(CtlCommand::Fire {
-            token: 0xABCD,
-            session: 7,
+            fire: test_fire(0xABCD, 7),
             at_ns: at,
         });
         s.command(CtlCommand::SetBaseState(HostState::Firing));
@@ -1272,8 +1260,7 @@ mod tests {
         s.command(CtlCommand::SetBaseState(HostState::Armed));
         s.tick();
         s.command(CtlCommand::Fire {
-            token: 1,
-            session: 7,
+            fire: test_fire(1, 7),
             at_ns: s.t,
         });
         let mut aborted_at = None;
@@ -1367,8 +1354,7 @@ mod tests {
         s.command(CtlCommand::SetBaseState(HostState::Armed));
         s.tick();
         s.command(CtlCommand::Fire {
-            token: 1,
-            session: 7,
+            fire: test_fire(1, 7),
             at_ns: s.t,
         });
         for _ in 0..200 {

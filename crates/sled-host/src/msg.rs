@@ -65,6 +65,8 @@ pub struct SledStatusLite {
     pub reject_count: u8,
     pub arm_session: u16,
     pub arm_remaining_s: f64,
+    /// The value the next arm (Idle) or fire (Armed) must echo.
+    pub challenge: u32,
 }
 
 impl SledStatusLite {
@@ -99,6 +101,7 @@ impl SledStatusLite {
             reject_count: s.reject_count,
             arm_session: s.arm_session,
             arm_remaining_s: s.arm_remaining_s,
+            challenge: s.challenge,
         }
     }
 }
@@ -156,11 +159,11 @@ pub enum CtlCommand {
     /// The host state the heartbeat reports while the loop is not flying
     /// (Idle, Armed, Safe, ...).
     SetBaseState(HostState),
-    /// Send `HOST_Fire` at the first tick whose deadline is at or after
-    /// `at_ns`, then fly the profile.
+    /// Send `fire` (signed by the supervisor, which holds the rig key) at
+    /// the first tick whose deadline is at or after `at_ns`, then fly the
+    /// profile.
     Fire {
-        token: u32,
-        session: u16,
+        fire: sled_protocol::msg::HostFire,
         at_ns: u64,
     },
     /// Command the sled safe: `HOST_Abort` now and every 10 ms until the

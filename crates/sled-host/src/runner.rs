@@ -40,8 +40,9 @@ use std::time::Duration;
 use serde::Serialize;
 use sled_can::{OpenOptions, Transport};
 use sled_protocol::CanMessage;
+use sled_protocol::secoc::RigKey;
 use sled_protocol::msg::{
-    AbortReason as WireReason, DaqState, HostArm, HostProfileBegin, HostReset, HostState,
+    AbortReason as WireReason, DaqState, HostArm, HostFire, HostProfileBegin, HostReset, HostState,
     HostStateRequest, NodeTarget, ProfileState, RejectReason, ResetScope, SledProfileStatus,
     SledState, SledStatus, StateRequestKind,
 };
@@ -388,6 +389,8 @@ struct Shot<'p> {
     preshot: Vec<ChannelZero>,
     fired_at: Option<u64>,
     ended_by: Option<AbortReason>,
+    /// The rig key HOST_Arm and HOST_Fire are signed with.
+    key: RigKey,
 }
 
 fn now_ns() -> u64 {
@@ -401,6 +404,8 @@ impl<'p> Shot<'p> {
             .bus
             .clone()
             .unwrap_or_else(|| rig.can.interface.clone());
+        // The key first: a missing or bad key stops here, before the bus.
+        let key = sled_config::key::key_for_interface(rig, &iface).map_err(|e| HostError::Rig(e.to_string()))?;
         let open = || sled_can::open(&iface, &OpenOptions::default());
         let rx_tx: Arc<dyn Transport> = Arc::from(open()?);
         let ctl_tx: Arc<dyn Transport> = Arc::from(open()?);
@@ -602,6 +607,7 @@ impl<'p> Shot<'p> {
             preshot: Vec::new(),
             fired_at: None,
             ended_by: None,
+            key,
         })
     }
 
@@ -991,10 +997,14 @@ impl<'p> Shot<'p> {
         obs.step("arming");
         let session_before = self.status.as_ref().map(|(_, s)| s.arm_session);
         let rejects_before = self.reject_events;
-        let arm = HostArm::sealed(
+        // Echo the challenge the sled announces now (docs/protocol.md).
+        let challenge = self.status.as_ref().map_or(0, |(_, s)| s.challenge);
+        let arm = HostArm::signed(
+            &self.key,
             self.plan.token,
             self.plan.upload.crc(),
             self.plan.arm_window_s,
+            challenge,
         )?;
         // The heartbeat says Armed before the sled needs it (at fire).
         self.send(&arm)?;
@@ -1005,8 +1015,8 @@ impl<'p> Shot<'p> {
                 })
         });
         stop_if_aborted!();
-        let session = match &self.status {
-            Some((_, st)) if armed && st.state == SledState::Armed => st.arm_session,
+        let (session, fire_nonce) = match &self.status {
+            Some((_, st)) if armed && st.state == SledState::Armed => (st.arm_session, st.challenge),
             _ => {
                 let why = if self.reject_events > rejects_before {
                     format!(
@@ -1073,11 +1083,8 @@ impl<'p> Shot<'p> {
             .iter()
             .any(|a| matches!(a, Action::SendFire { .. }))
         {
-            self.command(CtlCommand::Fire {
-                token: self.plan.token,
-                session,
-                at_ns: t0,
-            });
+            let fire = HostFire::signed(&self.key, self.plan.token, session, fire_nonce)?;
+            self.command(CtlCommand::Fire { fire, at_ns: t0 });
         }
 
         // 8. The shot.

@@ -40,6 +40,7 @@ use crate::Error;
 use crate::channels::{Pick, pick, source_of};
 use crate::plant::PlantParams;
 use crate::rng::Rng;
+use sled_protocol::secoc::RigKey;
 use crate::sensor::SensorParams;
 
 /// The sled node's own limits and timing.
@@ -67,6 +68,13 @@ pub struct SledParams {
     pub accel_noise_mps2: f64,
     /// Self-test time in Init after boot, s.
     pub init_s: f64,
+    /// The rig key HOST_Arm and HOST_Fire must be signed with.
+    pub key: RigKey,
+    /// Where the node's challenges and sessions come from: `None` (always,
+    /// outside tests) the OS random source; `Some(seed)` a seeded stream,
+    /// only for a test that asks for repeatable values. No rig file or
+    /// command line sets it.
+    pub arming_seed: Option<u64>,
 }
 
 /// One DAQ input that a channel uses.
@@ -225,6 +233,11 @@ impl MockConfig {
             braking_decel_mps2: s.braking_decel_mps2,
             accel_noise_mps2: p.accel_noise_mps2.unwrap_or(0.05),
             init_s: 0.1,
+            // The same key the host reads: a bad key file stops the rig
+            // before it joins the bus.
+            key: sled_config::key::key_for_interface(rig, ov.bus.as_deref().unwrap_or(&rig.can.interface))
+                .map_err(|e| Error::Config(e.to_string()))?,
+            arming_seed: None,
         };
 
         // DAQ nodes: the protocol's layout, and the rate everything steps at.

@@ -2,7 +2,8 @@
 //! `sled-host`): feedforward only, no recording.
 //!
 //! [`Host`] builds the host's frames (heartbeat with its rolling counter,
-//! time sync, profile upload, arm and fire sealed with their E2E CRC,
+//! time sync, profile upload, arm and fire echoing the sled's challenge,
+//! signed with the rig key and sealed with their E2E CRC,
 //! setpoints, abort, reset, state requests). [`ShotDriver`] is a step engine
 //! that flies one shot through the protocol: it waits for the sled's Idle,
 //! uploads the profile, starts the DAQ nodes streaming, arms with the test
@@ -20,17 +21,34 @@ use sled_protocol::msg::{
     ResetScope, SetpointMode, SledMotion, SledState, SledStatus, StateRequestKind,
 };
 use sled_protocol::profile::ProfileUpload;
+use sled_protocol::secoc::RigKey;
 
 use crate::Error;
 
 /// The host's frames, with their counters.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Host {
+    /// The key arm and fire are signed with (the public test key by
+    /// default: this host drives the mock rig on the virtual bus).
+    pub key: RigKey,
     hb_counter: u8,
     sync_seq: u8,
     abort_counter: u8,
     reset_counter: u8,
     sp_seq: u16,
+}
+
+impl Default for Host {
+    fn default() -> Self {
+        Host {
+            key: RigKey::TEST,
+            hb_counter: 0,
+            sync_seq: 0,
+            abort_counter: 0,
+            reset_counter: 0,
+            sp_seq: 0,
+        }
+    }
 }
 
 impl Host {
@@ -55,12 +73,21 @@ impl Host {
         Ok(f)
     }
 
-    pub fn arm(&self, token: u32, profile_crc: u32, window_s: u8) -> Result<Frame, Error> {
-        Ok(HostArm::sealed(token, profile_crc, window_s)?.to_frame()?)
+    /// An arm echoing `challenge` (`SLED_Status.Challenge` in Idle).
+    pub fn arm(
+        &self,
+        token: u32,
+        profile_crc: u32,
+        window_s: u8,
+        challenge: u32,
+    ) -> Result<Frame, Error> {
+        Ok(HostArm::signed(&self.key, token, profile_crc, window_s, challenge)?.to_frame()?)
     }
 
-    pub fn fire(&self, token: u32, session: u16) -> Result<Frame, Error> {
-        Ok(HostFire::sealed(token, session)?.to_frame()?)
+    /// A fire echoing the session and nonce (`SLED_Status.Challenge` in
+    /// Armed) the sled announced when it armed.
+    pub fn fire(&self, token: u32, session: u16, nonce: u32) -> Result<Frame, Error> {
+        Ok(HostFire::signed(&self.key, token, session, nonce)?.to_frame()?)
     }
 
     pub fn setpoint(
@@ -235,10 +262,13 @@ impl ShotDriver {
                         NodeTarget::All,
                         StateRequestKind::Stream,
                     )?);
-                    out.push(
-                        self.host
-                            .arm(self.token, self.upload.crc(), self.window_s)?,
-                    );
+                    let challenge = self.status.map_or(0, |s| s.challenge);
+                    out.push(self.host.arm(
+                        self.token,
+                        self.upload.crc(),
+                        self.window_s,
+                        challenge,
+                    )?);
                     self.rejects_at_arm = self.status.map_or(0, |s| s.reject_count);
                     self.phase = Phase::WaitArmed;
                 }
@@ -263,8 +293,9 @@ impl ShotDriver {
             Phase::SayArmed { since_ms } => {
                 // Fire once a heartbeat saying Armed has gone out.
                 if self.ms >= since_ms + 12 {
-                    let session = self.status.map_or(0, |s| s.arm_session);
-                    out.push(self.host.fire(self.token, session)?);
+                    let (session, nonce) =
+                        self.status.map_or((0, 0), |s| (s.arm_session, s.challenge));
+                    out.push(self.host.fire(self.token, session, nonce)?);
                     self.fired_at = Some(now);
                     self.host_state = HostState::Firing;
                     self.phase = Phase::Firing;

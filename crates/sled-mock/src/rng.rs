@@ -3,6 +3,33 @@
 //! from a stream derived from the rig's seed and a label, so a run repeats
 //! exactly and adding a channel does not shift the draws of another.
 
+/// The sled node's source of challenges and session numbers: the OS
+/// random source (`getrandom`), or for a test that asks, a seeded stream.
+#[derive(Debug, Clone)]
+pub enum ArmEntropy {
+    Os,
+    Seeded(Rng),
+}
+
+impl ArmEntropy {
+    pub fn new(seed: Option<u64>) -> ArmEntropy {
+        match seed {
+            None => ArmEntropy::Os,
+            Some(s) => ArmEntropy::Seeded(Rng::derive(s, "arming")),
+        }
+    }
+}
+
+impl sled_protocol::arming::Entropy for ArmEntropy {
+    fn draw(&mut self) -> Option<u64> {
+        match self {
+            // A failed read gives no value: the guard then refuses to arm.
+            ArmEntropy::Os => getrandom::u64().ok(),
+            ArmEntropy::Seeded(r) => Some(r.next_u64()),
+        }
+    }
+}
+
 /// SplitMix64 (Steele, Lea, Flood 2014): small, fast, and good enough for
 /// simulation noise.
 #[derive(Debug, Clone)]

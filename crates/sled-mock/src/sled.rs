@@ -10,7 +10,10 @@
 //!  Safe, Fault ──HOST_Reset (at rest)──► Idle
 //! ```
 //!
-//! - **Arming** goes through [`sled_protocol::arming::ArmGuard`]: token,
+//! - **Arming** goes through [`sled_protocol::arming::ArmGuard`]: the
+//!   rig key's authentication code, the challenge and fire nonce the node
+//!   draws from the OS random source ([`ArmEntropy`]; seeded only where a
+//!   test asks) and announces in `SLED_Status.Challenge`, token, random
 //!   ArmSession, arm window (the smaller of the host's and the rig's), E2E
 //!   CRC, interlocks, a complete profile with the right CRC, no latched
 //!   fault, the host's heartbeat saying Armed. Every refusal of an arm, fire
@@ -48,7 +51,7 @@ use sled_protocol::{CanMessage, Error as ProtocolError};
 use crate::clock::NodeClock;
 use crate::config::SledParams;
 use crate::plant::{PlantInput, PlantState};
-use crate::rng::Rng;
+use crate::rng::{ArmEntropy, Rng};
 
 /// Below this speed the sled counts as stopped, m/s.
 pub const AT_REST_MPS: f64 = 1e-3;
@@ -180,6 +183,7 @@ pub struct SledNode {
     reason: AbortReason,
     faults: Faults,
     guard: ArmGuard,
+    entropy: ArmEntropy,
     receiver: ProfileReceiver,
     loaded: Option<LoadedProfile>,
     last_profile_event: Option<(ProfileState, u16)>,
@@ -212,9 +216,10 @@ impl SledNode {
     ) -> SledNode {
         let mut crng = Rng::derive(seed, "clock:sled");
         let clock = NodeClock::random(boot, clock_drift, &mut crng);
-        let first_session = (Rng::derive(seed, "session").next_u64() & 0xFFFF) as u16;
+        let mut entropy = ArmEntropy::new(p.arming_seed);
         SledNode {
-            guard: ArmGuard::new(p.arm_window_limit_s, first_session),
+            guard: ArmGuard::new(p.arm_window_limit_s, p.key.clone(), &mut entropy),
+            entropy,
             receiver: ProfileReceiver::new((p.profile_timeout_s * 1e6) as u64),
             p,
             clock,
@@ -263,6 +268,11 @@ impl SledNode {
         self.guard.session()
     }
 
+    /// The value the next arm (Idle) or fire (Armed) must echo.
+    pub fn challenge(&self) -> Option<u32> {
+        self.guard.challenge()
+    }
+
     pub fn clock(&self) -> &NodeClock {
         &self.clock
     }
@@ -306,7 +316,7 @@ impl SledNode {
 
     /// Goes safe (or to Fault if a fault of the rig is latched), braking.
     pub fn go_safe(&mut self, reason: AbortReason) {
-        self.guard.disarm();
+        self.guard.disarm(&mut self.entropy);
         let to = if self.faults.rig_fault() {
             SledState::Fault
         } else {
@@ -371,7 +381,7 @@ impl SledNode {
                 match r.request {
                     StateRequestKind::Safe => self.go_safe(AbortReason::StateRequest),
                     StateRequestKind::Idle if self.state == SledState::Armed => {
-                        self.guard.disarm();
+                        self.guard.disarm(&mut self.entropy);
                         self.set_state(SledState::Idle, AbortReason::None);
                     }
                     _ => {}
@@ -403,7 +413,7 @@ impl SledNode {
                     fault_latched: self.faults.any(),
                     profile_crc: self.loaded.as_ref().map(|l| l.crc),
                 };
-                match self.guard.on_arm(a, &checks) {
+                match self.guard.on_arm(a, &checks, &mut self.entropy) {
                     Ok(session) => {
                         self.events.push(SledEvent::Armed {
                             session,
@@ -426,7 +436,10 @@ impl SledNode {
                     host_state: self.host_state_now(now),
                 };
                 let was_armed = self.guard.is_armed();
-                match (self.guard.on_fire(f, &checks), self.loaded.clone()) {
+                match (
+                    self.guard.on_fire(f, &checks, &mut self.entropy),
+                    self.loaded.clone(),
+                ) {
                     (Ok(grant), Some(profile)) if self.state == SledState::Armed => {
                         self.shot = Some(Shot {
                             fired_at: now,
@@ -445,7 +458,7 @@ impl SledNode {
                         self.set_state(SledState::Firing, AbortReason::None);
                     }
                     (Ok(_), _) => {
-                        self.guard.disarm();
+                        self.guard.disarm(&mut self.entropy);
                         self.reject("fire", RejectReason::NoProfile);
                     }
                     (Err(why), _) => {
@@ -491,7 +504,7 @@ impl SledNode {
             self.reject("reset", RejectReason::NotIdle);
             return;
         }
-        self.guard.disarm();
+        self.guard.disarm(&mut self.entropy);
         self.faults = Faults::default();
         self.reason = AbortReason::None;
         if scope == ResetScope::ClearAll {
@@ -575,7 +588,7 @@ impl SledNode {
                 self.go_safe(AbortReason::InterlockOpen);
             }
         }
-        if self.state == SledState::Armed && self.guard.tick(self.node_us(now)) {
+        if self.state == SledState::Armed && self.guard.tick(self.node_us(now), &mut self.entropy) {
             self.set_state(SledState::Idle, AbortReason::None);
         }
         let full_brake = PlantInput {
@@ -771,6 +784,7 @@ impl SledNode {
             arm_remaining_s: (remaining * 4.0).floor() / 4.0,
             sync_seq: self.sync.0,
             sync_rx_time_us: self.sync.1,
+            challenge: self.guard.challenge().unwrap_or(0),
         }
     }
 }

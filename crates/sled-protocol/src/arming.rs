@@ -2,12 +2,24 @@
 //! `HOST_Arm` and `HOST_Fire` are accepted, so that the mock rig (and the
 //! firmware it stands for) applies one tested rule.
 //!
-//! Why a stale or replayed frame cannot fire:
+//! Why no recorded, replayed or forged frame can arm or fire:
+//! - **Challenge** (freshness): the node announces a 32-bit challenge in
+//!   `SLED_Status.Challenge`, drawn from its random source ([`Entropy`]: the
+//!   OS's in the mock rig and the firmware) at boot and again after every
+//!   use. `HOST_Arm.Challenge` must echo the one announced now; an accepted
+//!   arm draws a new one, the fire nonce, that `HOST_Fire.FireNonce` must
+//!   echo. A frame recorded at any earlier arming or boot carries a value
+//!   the node no longer holds. An arm or fire with the right code and
+//!   value uses the value up even when refused for another reason, so not
+//!   even a refused frame of this boot can be played again later.
+//! - **Authentication**: both frames carry a truncated HMAC under the rig
+//!   key over the id, the payload and the echoed value
+//!   ([`crate::secoc`]); without the key no program can make a frame for
+//!   the value announced now.
+//! - **Session**: every accepted arm draws a new random `ArmSession`;
+//!   `HOST_Fire.ArmSession` must echo it.
 //! - **Token**: `HOST_Fire.Token` must equal the token of the accepted
 //!   `HOST_Arm`; the token binds the test definition to the profile CRC.
-//! - **Session**: every accepted arm starts a new `ArmSession` (announced in
-//!   `SLED_Status`); `HOST_Fire.ArmSession` must echo it. A Fire recorded in
-//!   an earlier session — even for the same test — carries an old session.
 //! - **Window**: the arming expires after its window (the smaller of the
 //!   host's `ArmWindow_s` and the node's own limit), measured on the node's
 //!   clock; a Fire delayed past it is refused and the sled disarms.
@@ -16,6 +28,14 @@
 //!   last heartbeat saying `Armed`.
 
 use crate::msg::{HostArm, HostFire, HostState, RejectReason};
+use crate::secoc::RigKey;
+
+/// The node's source of fresh random values (challenges, sessions).
+pub trait Entropy {
+    /// 64 fresh random bits, or `None` when the source failed: then the
+    /// node holds no challenge and nothing arms (it fails closed).
+    fn draw(&mut self) -> Option<u64>;
+}
 
 /// What the node knows when an arm command arrives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,29 +76,50 @@ enum Armed {
     },
 }
 
-/// The guard. Time is the node's clock in microseconds, passed in.
+/// The guard. Time is the node's clock in microseconds, passed in; fresh
+/// values come from the [`Entropy`] passed in.
 #[derive(Debug, Clone)]
 pub struct ArmGuard {
     max_window_s: u8,
+    key: RigKey,
     armed: Armed,
     session: u16,
+    challenge: Option<u32>,
     last_reject: RejectReason,
     reject_count: u8,
 }
 
+/// A non-zero 32-bit value from a draw (0 means "none" on the wire).
+fn nonce(v: u64) -> u32 {
+    match (v as u32, (v >> 32) as u32) {
+        (0, 0) => 1,
+        (0, hi) => hi,
+        (lo, _) => lo,
+    }
+}
+
 impl ArmGuard {
     /// `max_window_s`: the node's own limit on the arm window (the rig's
-    /// configured window, default 30 s). `first_session`: where session
-    /// numbers start (random at boot, so sessions do not repeat across
-    /// restarts).
-    pub fn new(max_window_s: u8, first_session: u16) -> Self {
-        Self {
+    /// configured window, default 30 s). `key`: the rig key HOST_Arm and
+    /// HOST_Fire are signed with. The first session and challenge are
+    /// drawn from `entropy` now.
+    pub fn new(max_window_s: u8, key: RigKey, entropy: &mut dyn Entropy) -> Self {
+        let mut g = Self {
             max_window_s: max_window_s.max(1),
+            key,
             armed: Armed::No,
-            session: first_session,
+            session: 0,
+            challenge: None,
             last_reject: RejectReason::None,
             reject_count: 0,
-        }
+        };
+        g.session = entropy.draw().map_or(0, |v| v as u16);
+        g.renew(entropy);
+        g
+    }
+
+    fn renew(&mut self, entropy: &mut dyn Entropy) {
+        self.challenge = entropy.draw().map(nonce);
     }
 
     fn reject<T>(&mut self, why: RejectReason) -> Result<T, RejectReason> {
@@ -87,15 +128,35 @@ impl ArmGuard {
         Err(why)
     }
 
-    /// Handles `HOST_Arm`; on success returns the new session number.
-    pub fn on_arm(&mut self, arm: &HostArm, c: &ArmChecks) -> Result<u16, RejectReason> {
+    /// Handles `HOST_Arm`; on success returns the new session number (and
+    /// [`Self::challenge`] is the nonce the fire must echo).
+    pub fn on_arm(
+        &mut self,
+        arm: &HostArm,
+        c: &ArmChecks,
+        entropy: &mut dyn Entropy,
+    ) -> Result<u16, RejectReason> {
         if !arm.e2e_ok() {
             return self.reject(RejectReason::BadE2e);
         }
+        if !arm.mac_ok(&self.key) {
+            return self.reject(RejectReason::BadMac);
+        }
+        if self.challenge != Some(arm.challenge) || self.is_armed() {
+            // While armed the announced value is the fire nonce: an arm
+            // echoing it is not an answer to an arm challenge.
+            return self.reject(if self.is_armed() {
+                RejectReason::NotIdle
+            } else {
+                RejectReason::BadChallenge
+            });
+        }
+        // A genuine answer to this challenge: used up, whatever follows.
+        self.renew(entropy);
         if c.fault_latched {
             return self.reject(RejectReason::FaultLatched);
         }
-        if !c.idle || self.is_armed() {
+        if !c.idle {
             return self.reject(RejectReason::NotIdle);
         }
         if !c.interlocks_closed {
@@ -110,8 +171,19 @@ impl ArmGuard {
         if arm.arm_window_s == 0 || arm.arm_window_s > 60 {
             return self.reject(RejectReason::BadWindow);
         }
+        if self.challenge.is_none() {
+            // No fresh nonce for the fire: do not arm.
+            return self.reject(RejectReason::BadChallenge);
+        }
         let window_s = arm.arm_window_s.min(self.max_window_s);
-        self.session = self.session.wrapping_add(1);
+        let drawn = entropy.draw().map(|v| v as u16);
+        let Some(mut session) = drawn else {
+            return self.reject(RejectReason::BadChallenge);
+        };
+        if session == self.session {
+            session = session.wrapping_add(1);
+        }
+        self.session = session;
         self.armed = Armed::Yes {
             token: arm.token,
             profile_crc: arm.profile_crc,
@@ -122,9 +194,17 @@ impl ArmGuard {
 
     /// Handles `HOST_Fire`. An accepted fire disarms (one shot per arming);
     /// a fire after the window expired disarms too.
-    pub fn on_fire(&mut self, fire: &HostFire, c: &FireChecks) -> Result<FireGrant, RejectReason> {
+    pub fn on_fire(
+        &mut self,
+        fire: &HostFire,
+        c: &FireChecks,
+        entropy: &mut dyn Entropy,
+    ) -> Result<FireGrant, RejectReason> {
         if !fire.e2e_ok() {
             return self.reject(RejectReason::BadE2e);
+        }
+        if !fire.mac_ok(&self.key) {
+            return self.reject(RejectReason::BadMac);
         }
         let Armed::Yes {
             token,
@@ -135,9 +215,14 @@ impl ArmGuard {
             return self.reject(RejectReason::NotArmed);
         };
         if c.now_us >= deadline_us {
-            self.armed = Armed::No;
+            self.disarm(entropy);
             return self.reject(RejectReason::ArmExpired);
         }
+        if self.challenge != Some(fire.fire_nonce) {
+            return self.reject(RejectReason::BadChallenge);
+        }
+        // A genuine answer to this nonce: used up, whatever follows.
+        self.renew(entropy);
         if fire.arm_session != self.session {
             return self.reject(RejectReason::BadSession);
         }
@@ -160,19 +245,23 @@ impl ArmGuard {
     }
 
     /// Advances time; returns true when the arming expires at this step.
-    pub fn tick(&mut self, now_us: u64) -> bool {
+    pub fn tick(&mut self, now_us: u64, entropy: &mut dyn Entropy) -> bool {
         if let Armed::Yes { deadline_us, .. } = self.armed
             && now_us >= deadline_us
         {
-            self.armed = Armed::No;
+            self.disarm(entropy);
             return true;
         }
         false
     }
 
-    /// Drops the arming (abort, reset, state request).
-    pub fn disarm(&mut self) {
-        self.armed = Armed::No;
+    /// Drops the arming (abort, reset, state request); the fire nonce of
+    /// a dropped arming is replaced so it can never be echoed later.
+    pub fn disarm(&mut self, entropy: &mut dyn Entropy) {
+        if self.is_armed() {
+            self.armed = Armed::No;
+            self.renew(entropy);
+        }
     }
 
     pub fn is_armed(&self) -> bool {
@@ -182,6 +271,12 @@ impl ArmGuard {
     /// The current (or last) session number, for `SLED_Status.ArmSession`.
     pub fn session(&self) -> u16 {
         self.session
+    }
+
+    /// The value the next arm (Idle) or fire (Armed) must echo, for
+    /// `SLED_Status.Challenge` (`None`, sent as 0: the random source failed).
+    pub fn challenge(&self) -> Option<u32> {
+        self.challenge
     }
 
     /// Seconds left in the arm window (0 when not armed).
@@ -208,6 +303,24 @@ mod tests {
 
     const CRC: u32 = 0xABCD_0123;
     const TOKEN: u32 = 0x5EED_F00D;
+    const KEY: RigKey = RigKey::TEST;
+
+    /// A counter standing in for the OS source: distinct values, repeatable.
+    #[derive(Debug)]
+    struct Counter(u64);
+    impl Entropy for Counter {
+        fn draw(&mut self) -> Option<u64> {
+            self.0 += 0x1_0001_0001;
+            Some(self.0)
+        }
+    }
+
+    struct Failing;
+    impl Entropy for Failing {
+        fn draw(&mut self) -> Option<u64> {
+            None
+        }
+    }
 
     fn ready(now_us: u64) -> ArmChecks {
         ArmChecks {
@@ -227,21 +340,30 @@ mod tests {
         }
     }
 
-    fn armed_guard() -> (ArmGuard, u16) {
-        let mut g = ArmGuard::new(30, 100);
-        let s = g
-            .on_arm(&HostArm::sealed(TOKEN, CRC, 30).unwrap(), &ready(0))
-            .unwrap();
+    fn arm_for(g: &ArmGuard, window_s: u8) -> HostArm {
+        HostArm::signed(&KEY, TOKEN, CRC, window_s, g.challenge().unwrap()).unwrap()
+    }
+
+    fn fire_for(g: &ArmGuard, token: u32, session: u16) -> HostFire {
+        HostFire::signed(&KEY, token, session, g.challenge().unwrap()).unwrap()
+    }
+
+    fn armed_guard(e: &mut Counter) -> (ArmGuard, u16) {
+        let mut g = ArmGuard::new(30, KEY, e);
+        let s = g.on_arm(&arm_for(&g, 30), &ready(0), e).unwrap();
         (g, s)
     }
 
     #[test]
-    fn arm_then_fire_with_token_and_session() {
-        let (mut g, s) = armed_guard();
-        assert_eq!(s, 101);
+    fn arm_then_fire_with_token_session_and_nonce() {
+        let e = &mut Counter(0);
+        let mut g = ArmGuard::new(30, KEY, e);
+        let c0 = g.challenge();
+        let s = g.on_arm(&arm_for(&g, 30), &ready(0), e).unwrap();
         assert!(g.is_armed());
+        assert_ne!(g.challenge(), c0, "an accepted arm draws the fire nonce");
         let grant = g
-            .on_fire(&HostFire::sealed(TOKEN, s).unwrap(), &firing(1_000_000))
+            .on_fire(&fire_for(&g, TOKEN, s), &firing(1_000_000), e)
             .unwrap();
         assert_eq!(
             grant,
@@ -256,8 +378,9 @@ mod tests {
 
     #[test]
     fn fire_without_arm_is_refused() {
-        let mut g = ArmGuard::new(30, 0);
-        let r = g.on_fire(&HostFire::sealed(TOKEN, 1).unwrap(), &firing(0));
+        let e = &mut Counter(0);
+        let mut g = ArmGuard::new(30, KEY, e);
+        let r = g.on_fire(&fire_for(&g, TOKEN, 1), &firing(0), e);
         assert_eq!(r, Err(RejectReason::NotArmed));
         assert_eq!(
             (g.last_reject(), g.reject_count()),
@@ -267,56 +390,131 @@ mod tests {
 
     #[test]
     fn wrong_token_is_refused_and_stays_armed() {
-        let (mut g, s) = armed_guard();
-        let r = g.on_fire(&HostFire::sealed(TOKEN ^ 1, s).unwrap(), &firing(10));
+        let e = &mut Counter(0);
+        let (mut g, s) = armed_guard(e);
+        let r = g.on_fire(&fire_for(&g, TOKEN ^ 1, s), &firing(10), e);
         assert_eq!(r, Err(RejectReason::BadToken));
         assert!(g.is_armed());
     }
 
     #[test]
-    fn replayed_fire_from_an_earlier_session_is_refused() {
-        let (mut g, s1) = armed_guard();
-        let old_fire = HostFire::sealed(TOKEN, s1).unwrap();
-        g.on_fire(&old_fire, &firing(10)).unwrap();
-        // The same frame again: the arming was consumed.
+    fn replayed_frames_from_an_earlier_arming_are_refused() {
+        let e = &mut Counter(0);
+        let mut g = ArmGuard::new(30, KEY, e);
+        let old_arm = arm_for(&g, 30);
+        let s1 = g.on_arm(&old_arm, &ready(0), e).unwrap();
+        let old_fire = fire_for(&g, TOKEN, s1);
+        g.on_fire(&old_fire, &firing(10), e).unwrap();
+        // The same frames again: the challenge and the nonce were used.
         assert_eq!(
-            g.on_fire(&old_fire, &firing(20)),
+            g.on_fire(&old_fire, &firing(20), e),
             Err(RejectReason::NotArmed)
         );
-        // Same test armed again: the recorded frame carries the old session.
-        let s2 = g
-            .on_arm(&HostArm::sealed(TOKEN, CRC, 30).unwrap(), &ready(30))
-            .unwrap();
+        assert_eq!(
+            g.on_arm(&old_arm, &ready(30), e),
+            Err(RejectReason::BadChallenge)
+        );
+        // Armed again by the live host: the recorded fire carries the old
+        // nonce (and session).
+        let s2 = g.on_arm(&arm_for(&g, 30), &ready(40), e).unwrap();
         assert_ne!(s1, s2);
         assert_eq!(
-            g.on_fire(&old_fire, &firing(40)),
+            g.on_fire(&old_fire, &firing(50), e),
+            Err(RejectReason::BadChallenge)
+        );
+        assert!(g.is_armed());
+        // Even with the current nonce, the old session does not fire.
+        let stale = fire_for(&g, TOKEN, s1);
+        assert_eq!(
+            g.on_fire(&stale, &firing(60), e),
             Err(RejectReason::BadSession)
+        );
+    }
+
+    #[test]
+    fn a_refused_but_genuine_arm_uses_its_challenge_up() {
+        let e = &mut Counter(0);
+        let mut g = ArmGuard::new(30, KEY, e);
+        let arm = arm_for(&g, 30);
+        let closed = ArmChecks {
+            interlocks_closed: false,
+            ..ready(0)
+        };
+        assert_eq!(
+            g.on_arm(&arm, &closed, e),
+            Err(RejectReason::InterlockOpen)
+        );
+        // Interlocks closed now: the recorded refused frame still cannot arm.
+        assert_eq!(
+            g.on_arm(&arm, &ready(1), e),
+            Err(RejectReason::BadChallenge)
+        );
+        assert!(!g.is_armed());
+    }
+
+    #[test]
+    fn a_wrong_key_or_a_forged_code_is_refused_without_using_the_challenge() {
+        let e = &mut Counter(0);
+        let mut g = ArmGuard::new(30, KEY, e);
+        let c = g.challenge().unwrap();
+        let other = RigKey::from_bytes([0x55; 16]);
+        let forged = HostArm::signed(&other, TOKEN, CRC, 30, c).unwrap();
+        assert_eq!(
+            g.on_arm(&forged, &ready(0), e),
+            Err(RejectReason::BadMac)
+        );
+        assert_eq!(g.challenge(), Some(c), "a forger cannot make the host's arm fail");
+        let s = g.on_arm(&arm_for(&g, 30), &ready(1), e).unwrap();
+        let forged = HostFire::signed(&other, TOKEN, s, g.challenge().unwrap()).unwrap();
+        assert_eq!(
+            g.on_fire(&forged, &firing(2), e),
+            Err(RejectReason::BadMac)
         );
         assert!(g.is_armed());
     }
 
     #[test]
+    fn without_fresh_values_nothing_arms() {
+        let mut g = ArmGuard::new(30, KEY, &mut Failing);
+        assert_eq!(g.challenge(), None);
+        let arm = HostArm::signed(&KEY, TOKEN, CRC, 30, 0).unwrap();
+        assert_eq!(
+            g.on_arm(&arm, &ready(0), &mut Failing),
+            Err(RejectReason::BadChallenge)
+        );
+        // The source fails after the challenge was drawn: no fire nonce, no arm.
+        let e = &mut Counter(0);
+        let mut g = ArmGuard::new(30, KEY, e);
+        let arm = arm_for(&g, 30);
+        assert_eq!(
+            g.on_arm(&arm, &ready(0), &mut Failing),
+            Err(RejectReason::BadChallenge)
+        );
+        assert!(!g.is_armed());
+    }
+
+    #[test]
     fn fire_after_the_window_is_refused_and_disarms() {
-        let mut g = ArmGuard::new(10, 0);
+        let e = &mut Counter(0);
+        let mut g = ArmGuard::new(10, KEY, e);
         // Host asks for 30 s, the node allows 10 s.
-        let s = g
-            .on_arm(&HostArm::sealed(TOKEN, CRC, 30).unwrap(), &ready(0))
-            .unwrap();
+        let s = g.on_arm(&arm_for(&g, 30), &ready(0), e).unwrap();
         assert!((g.remaining_s(4_000_000) - 6.0).abs() < 1e-9);
-        let r = g.on_fire(&HostFire::sealed(TOKEN, s).unwrap(), &firing(10_000_000));
+        let fire = fire_for(&g, TOKEN, s);
+        let r = g.on_fire(&fire, &firing(10_000_000), e);
         assert_eq!(r, Err(RejectReason::ArmExpired));
         assert!(!g.is_armed());
-        let mut g2 = ArmGuard::new(10, 0);
-        g2.on_arm(&HostArm::sealed(TOKEN, CRC, 5).unwrap(), &ready(0))
-            .unwrap();
-        assert!(!g2.tick(4_999_999));
-        assert!(g2.tick(5_000_000));
+        let mut g2 = ArmGuard::new(10, KEY, e);
+        g2.on_arm(&arm_for(&g2, 5), &ready(0), e).unwrap();
+        let nonce = g2.challenge();
+        assert!(!g2.tick(4_999_999, e));
+        assert!(g2.tick(5_000_000, e));
         assert!(!g2.is_armed());
+        assert_ne!(g2.challenge(), nonce, "an expired arming's nonce is dropped");
     }
 
     #[test]
     fn arming_preconditions() {
-        let arm = HostArm::sealed(TOKEN, CRC, 30).unwrap();
         let cases = [
             (
                 ArmChecks {
@@ -354,49 +552,68 @@ mod tests {
                 RejectReason::ProfileMismatch,
             ),
         ];
+        let e = &mut Counter(0);
         for (checks, why) in cases {
-            let mut g = ArmGuard::new(30, 0);
-            assert_eq!(g.on_arm(&arm, &checks), Err(why));
+            let mut g = ArmGuard::new(30, KEY, e);
+            assert_eq!(g.on_arm(&arm_for(&g, 30), &checks, e), Err(why));
             assert!(!g.is_armed());
         }
-        let mut g = ArmGuard::new(30, 0);
+        let mut g = ArmGuard::new(30, KEY, e);
+        let arm = arm_for(&g, 30);
         let bad_crc = HostArm {
             e2e_crc: arm.e2e_crc ^ 0x80,
             ..arm
         };
-        assert_eq!(g.on_arm(&bad_crc, &ready(0)), Err(RejectReason::BadE2e));
-        let (mut g, _) = armed_guard();
-        assert_eq!(g.on_arm(&arm, &ready(1)), Err(RejectReason::NotIdle));
+        assert_eq!(g.on_arm(&bad_crc, &ready(0), e), Err(RejectReason::BadE2e));
+        let (mut g, _) = armed_guard(e);
+        assert_eq!(
+            g.on_arm(&arm_for(&g, 30), &ready(1), e),
+            Err(RejectReason::NotIdle)
+        );
     }
 
     #[test]
     fn fire_needs_host_armed_and_interlocks() {
-        let (mut g, s) = armed_guard();
-        let fire = HostFire::sealed(TOKEN, s).unwrap();
-        let r = g.on_fire(
-            &fire,
-            &FireChecks {
-                host_state: Some(HostState::Idle),
-                ..firing(1)
-            },
-        );
-        assert_eq!(r, Err(RejectReason::HostNotArmed));
-        let r = g.on_fire(
-            &fire,
-            &FireChecks {
-                host_state: None,
-                ..firing(1)
-            },
-        );
-        assert_eq!(r, Err(RejectReason::HostNotArmed));
-        let r = g.on_fire(
-            &fire,
-            &FireChecks {
-                interlocks_closed: false,
-                ..firing(1)
-            },
-        );
-        assert_eq!(r, Err(RejectReason::InterlockOpen));
-        assert!(!g.is_armed());
+        let e = &mut Counter(0);
+        for (checks, why, still_armed) in [
+            (
+                FireChecks {
+                    host_state: Some(HostState::Idle),
+                    ..firing(1)
+                },
+                RejectReason::HostNotArmed,
+                true,
+            ),
+            (
+                FireChecks {
+                    host_state: None,
+                    ..firing(1)
+                },
+                RejectReason::HostNotArmed,
+                true,
+            ),
+            (
+                FireChecks {
+                    interlocks_closed: false,
+                    ..firing(1)
+                },
+                RejectReason::InterlockOpen,
+                false,
+            ),
+        ] {
+            let (mut g, s) = armed_guard(e);
+            let fire = fire_for(&g, TOKEN, s);
+            assert_eq!(g.on_fire(&fire, &checks, e), Err(why));
+            assert_eq!(g.is_armed(), still_armed);
+            // The refused frame used its nonce up: it cannot fire later.
+            assert_eq!(
+                g.on_fire(&fire, &firing(2), e),
+                Err(if still_armed {
+                    RejectReason::BadChallenge
+                } else {
+                    RejectReason::NotArmed
+                })
+            );
+        }
     }
 }

@@ -14,7 +14,6 @@
 
 use crc::{CRC_8_SAE_J1850, CRC_32_ISO_HDLC, Crc};
 
-use crate::Error;
 use crate::codec::CanMessage;
 use crate::frame::CanId;
 use crate::msg::{HostArm, HostFire};
@@ -59,32 +58,15 @@ pub fn e2e_valid(id: CanId, payload: &[u8]) -> bool {
         .is_some_and(|crc| *crc == e2e_crc8(id, payload))
 }
 
-fn sealed_crc<M: CanMessage>(m: &M) -> Result<u8, Error> {
-    let mut buf = [0u8; 64];
-    let data = &mut buf[..M::LEN];
-    m.encode_data(data)?;
-    Ok(e2e_crc8(M::ID, data))
-}
-
 fn crc_ok<M: CanMessage>(m: &M) -> bool {
     let mut buf = [0u8; 64];
     let data = &mut buf[..M::LEN];
     m.encode_data(data).is_ok() && e2e_valid(M::ID, data)
 }
 
+// Building a sealed HOST_Arm/HOST_Fire is `crate::secoc`'s: the E2E CRC
+// is filled after the authentication code it covers.
 impl HostArm {
-    /// An arm command with its E2E CRC filled in.
-    pub fn sealed(token: u32, profile_crc: u32, arm_window_s: u8) -> Result<Self, Error> {
-        let mut m = Self {
-            token,
-            profile_crc,
-            arm_window_s,
-            e2e_crc: 0,
-        };
-        m.e2e_crc = sealed_crc(&m)?;
-        Ok(m)
-    }
-
     /// Whether `e2e_crc` matches the rest of the message.
     pub fn e2e_ok(&self) -> bool {
         crc_ok(self)
@@ -92,17 +74,6 @@ impl HostArm {
 }
 
 impl HostFire {
-    /// A fire command with its E2E CRC filled in.
-    pub fn sealed(token: u32, arm_session: u16) -> Result<Self, Error> {
-        let mut m = Self {
-            token,
-            arm_session,
-            e2e_crc: 0,
-        };
-        m.e2e_crc = sealed_crc(&m)?;
-        Ok(m)
-    }
-
     /// Whether `e2e_crc` matches the rest of the message.
     pub fn e2e_ok(&self) -> bool {
         crc_ok(self)
@@ -137,7 +108,8 @@ mod tests {
 
     #[test]
     fn sealed_commands_verify_and_tampering_breaks_them() {
-        let arm = HostArm::sealed(0xDEAD_BEEF, 0x1234_5678, 30).unwrap();
+        let k = crate::secoc::RigKey::TEST;
+        let arm = HostArm::signed(&k, 0xDEAD_BEEF, 0x1234_5678, 30, 5).unwrap();
         assert!(arm.e2e_ok());
         assert!(
             !HostArm {
@@ -146,7 +118,7 @@ mod tests {
             }
             .e2e_ok()
         );
-        let fire = HostFire::sealed(0xDEAD_BEEF, 7).unwrap();
+        let fire = HostFire::signed(&k, 0xDEAD_BEEF, 7, 5).unwrap();
         assert!(fire.e2e_ok());
         assert!(
             !HostFire {

@@ -20,6 +20,7 @@ pub mod dynamic;
 pub mod frame;
 pub mod integrity;
 pub mod profile;
+pub mod secoc;
 pub mod seq;
 pub mod timesync;
 
@@ -81,6 +82,8 @@ pub enum Error {
         value: f64,
         reason: String,
     },
+    #[error("rig key: {0}")]
+    BadKey(String),
     #[error("bad frame: {0}")]
     BadFrame(String),
     #[error("DBC: {0}")]

@@ -164,7 +164,13 @@ fn cantools_decodes_our_frames_signal_for_signal() {
     }
     // And a few built field by field.
     frames.push(
-        msg::HostArm::sealed(0xDEAD_BEEF, 0x0BAD_F00D, 30)
+        msg::HostArm::signed(
+            &sled_protocol::secoc::RigKey::TEST,
+            0xDEAD_BEEF,
+            0x0BAD_F00D,
+            30,
+            0x5EED_0001,
+        )
             .unwrap()
             .into(),
     );

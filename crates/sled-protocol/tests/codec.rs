@@ -183,7 +183,7 @@ fn out_of_range_values_are_refused_on_encode() {
         token: 1,
         profile_crc: 2,
         arm_window_s: 61,
-        e2e_crc: 0,
+        ..Default::default()
     };
     assert!(matches!(arm.to_frame(), Err(Error::OutOfRange { .. })));
     let m = msg::SledMotion {

@@ -10,8 +10,13 @@
 //!
 //! `sledctl replay LOG --to-bus BUS [--speed X] [--from-bus NAME]` instead
 //! plays the recorded raw frames back onto a bus with their original timing
-//! (recorded bus timestamps; `--speed 2` twice as fast), what the host sent
-//! and what it heard alike, so a downstream tool sees the test's traffic.
+//! (recorded bus timestamps; `--speed 2` twice as fast), so a downstream
+//! tool sees the rig's traffic. The host's own frames (arm, fire, abort,
+//! reset, state requests, time sync, setpoints, profile upload, heartbeats)
+//! are left out and counted unless `--include-host-commands` is given: a
+//! replayed command is never meant for a live rig, and a replayed heartbeat
+//! would feed a live sled's watchdog for a host that is not there. A live
+//! rig refuses a replayed arm or fire even then (docs/protocol.md).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -52,6 +57,11 @@ pub struct Args {
     /// Play only the frames recorded on this bus (default: every recorded bus).
     #[arg(long, value_name = "NAME", requires = "to_bus")]
     pub from_bus: Option<String>,
+    /// Also play the host's frames (arm, fire, abort, reset, setpoints,
+    /// profile upload, heartbeats, time sync), left out by default. A live
+    /// rig still refuses a replayed arm or fire.
+    #[arg(long, requires = "to_bus")]
+    pub include_host_commands: bool,
     #[command(flatten)]
     pub options: AnalysisArgs,
 }
@@ -119,6 +129,12 @@ fn to_bus(args: &Args, bus_spec: &str) -> anyhow::Result<ExitCode> {
             None => skipped_error_frames += 1,
         }
     }
+    let (pairs, left_out) = if args.include_host_commands {
+        (pairs, sled_can::player::LeftOut::default())
+    } else {
+        let db = sled_protocol::builtin().context("the built-in DBC")?;
+        sled_can::player::leave_out_host_frames(pairs, db)
+    };
     let schedule = sled_can::player::schedule(pairs, args.speed).context("--speed")?;
     let bus = sled_can::open(bus_spec, &sled_can::OpenOptions::default())
         .with_context(|| format!("--to-bus {bus_spec}"))?;
@@ -163,6 +179,8 @@ fn to_bus(args: &Args, bus_spec: &str) -> anyhow::Result<ExitCode> {
             "frames_sent": stats.sent,
             "frames_refused": stats.refused,
             "error_frames_skipped": skipped_error_frames,
+            "host_frames_left_out": left_out.total,
+            "host_frames_left_out_by_message": left_out.by_message,
             "duration_s": stats.duration_s,
             "late_p50_us": stats.late_p50_ns as f64 * 1e-3,
             "late_p99_us": stats.late_p99_ns as f64 * 1e-3,
@@ -187,6 +205,14 @@ fn to_bus(args: &Args, bus_spec: &str) -> anyhow::Result<ExitCode> {
                 out,
                 "note: {} frames refused by the bus (CAN FD frames on a classic bus)",
                 stats.refused
+            );
+        }
+        if left_out.total > 0 {
+            outln!(
+                out,
+                "left out {} frames the host sent ({}); --include-host-commands plays them",
+                left_out.total,
+                left_out.describe()
             );
         }
         if skipped_error_frames > 0 {

@@ -12,7 +12,20 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use sled_can::Transport;
-use sled_protocol::arming::{ArmChecks, ArmGuard, FireChecks};
+use sled_protocol::arming::{ArmChecks, ArmGuard, Entropy, FireChecks};
+use sled_protocol::secoc::RigKey;
+
+/// The fake sled node's challenges: the OS random source.
+struct OsEntropy;
+impl Entropy for OsEntropy {
+    fn draw(&mut self) -> Option<u64> {
+        let mut b = [0u8; 8];
+        std::fs::File::open("/dev/urandom")
+            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut b))
+            .ok()?;
+        Some(u64::from_le_bytes(b))
+    }
+}
 use sled_protocol::msg::*;
 use sled_protocol::profile::ProfileReceiver;
 use sled_protocol::{CanMessage, Message};
@@ -102,7 +115,9 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
         threads.push(std::thread::spawn(move || {
             node_priority();
             let mut rx = ProfileReceiver::new(500_000);
-            let mut guard = ArmGuard::new(30, 100);
+            // The OS random source, as the mock rig and the firmware use.
+            let entropy = &mut OsEntropy;
+            let mut guard = ArmGuard::new(30, RigKey::TEST, entropy);
             let mut state = SledState::Idle;
             let (mut a, mut v, mut x) = (0.0f64, 0.0f64, 0.0f64);
             let mut demand = 0.0f64;
@@ -144,7 +159,7 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
                                 fault_latched: false,
                                 profile_crc: rx.profile().map(|p| p.2),
                             };
-                            if guard.on_arm(&arm, &checks).is_ok() {
+                            if guard.on_arm(&arm, &checks, entropy).is_ok() {
                                 state = SledState::Armed;
                             }
                         }
@@ -154,7 +169,7 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
                                 interlocks_closed: !faults.door_open,
                                 host_state,
                             };
-                            if guard.on_fire(&f, &checks).is_ok() {
+                            if guard.on_fire(&f, &checks, entropy).is_ok() {
                                 state = SledState::Firing;
                                 fire_us = now;
                                 last_sp_us = now;
@@ -169,7 +184,7 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
                             }
                         }
                         Message::HostAbort(ab) => {
-                            guard.disarm();
+                            guard.disarm(entropy);
                             if state != SledState::Safe {
                                 state = SledState::Safe;
                                 safe_reason = ab.reason;
@@ -189,7 +204,7 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
                             if r.target == NodeTarget::Sled
                                 && r.request == StateRequestKind::Idle =>
                         {
-                            guard.disarm();
+                            guard.disarm(entropy);
                             if state == SledState::Armed {
                                 state = SledState::Idle;
                             }
@@ -200,7 +215,7 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
                 let now = now_us();
                 let dt = (now - prev_us) as f64 * 1e-6;
                 prev_us = now;
-                if guard.tick(now) && state == SledState::Armed {
+                if guard.tick(now, entropy) && state == SledState::Armed {
                     state = SledState::Idle;
                 }
                 rx.tick(now);
@@ -208,7 +223,7 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
                 if last_hb_us > 0 && now - last_hb_us > 50_000 && state != SledState::Safe {
                     state = SledState::Safe;
                     safe_reason = AbortReason::HeartbeatLost;
-                    guard.disarm();
+                    guard.disarm(entropy);
                 }
                 // The plant.
                 let target = match state {
@@ -292,6 +307,7 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
                         last_reject: guard.last_reject(),
                         reject_count: guard.reject_count(),
                         arm_session: guard.session(),
+                        challenge: guard.challenge().unwrap_or(0),
                         arm_remaining_s: (guard.remaining_s(now) * 4.0).floor() / 4.0,
                         sync_seq: sync.0,
                         sync_rx_time_us: sync.1,
