@@ -218,7 +218,12 @@ mod tests {
         assert_eq!(left.describe(), "2 HOST_Heartbeat, 1 HOST_Arm, 1 HOST_Fire");
         // Every message the host sends is covered, and no node's.
         for m in &db.messages {
-            assert_eq!(m.sender == "HOST", m.name.starts_with("HOST_"), "{}", m.name);
+            assert_eq!(
+                m.sender == "HOST",
+                m.name.starts_with("HOST_"),
+                "{}",
+                m.name
+            );
         }
     }
 

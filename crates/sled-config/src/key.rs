@@ -39,7 +39,10 @@ pub fn read_key_file(path: &Path) -> Result<RigKey, ConfigError> {
     let path = expand(path);
     let meta = std::fs::metadata(&path).map_err(|e| {
         let hint = if e.kind() == std::io::ErrorKind::NotFound {
-            format!(": {}", KEYGEN_HINT.replace("FILE", &path.display().to_string()))
+            format!(
+                ": {}",
+                KEYGEN_HINT.replace("FILE", &path.display().to_string())
+            )
         } else {
             String::new()
         };
@@ -117,16 +120,18 @@ mod tests {
                 write(dir.path(), "open.key", hex, 0o644),
                 "readable or writable by others (mode 0644)",
             ),
-            (
-                write(dir.path(), "group.key", hex, 0o640),
-                "(mode 0640)",
-            ),
+            (write(dir.path(), "group.key", hex, 0o640), "(mode 0640)"),
             (
                 write(dir.path(), "short.key", "0011", 0o600),
                 "expected 32 hex digits (a 128-bit key), found 4 hex digits",
             ),
             (
-                write(dir.path(), "text.key", "not a key at all, no sir.......", 0o600),
+                write(
+                    dir.path(),
+                    "text.key",
+                    "not a key at all, no sir.......",
+                    0o600,
+                ),
                 "not all hex digits",
             ),
             (dir.path().join("missing.key"), "cannot read the key file"),

@@ -348,7 +348,11 @@ fn parse_security(
     t.finish(ctx);
     match (file, key) {
         (Some(f), None) if f.value.trim().is_empty() => {
-            ctx.error(&f.span, "security.key_file", "empty: expected the path of the rig's key file");
+            ctx.error(
+                &f.span,
+                "security.key_file",
+                "empty: expected the path of the rig's key file",
+            );
             None
         }
         (Some(f), None) => Some(KeySource::File(f.value.into())),
@@ -369,7 +373,11 @@ fn parse_security(
         }
         (None, None) => {
             if vbus == Some(false) {
-                ctx.error(&span, "security.key_file", "missing: a rig on a SocketCAN interface needs its key file");
+                ctx.error(
+                    &span,
+                    "security.key_file",
+                    "missing: a rig on a SocketCAN interface needs its key file",
+                );
                 return None;
             }
             Some(KeySource::Test)

@@ -1018,7 +1018,13 @@ mod tests {
 
     /// A fire as the supervisor signs it.
     fn test_fire(token: u32, session: u16) -> HostFire {
-        HostFire::signed(&sled_protocol::secoc::RigKey::TEST, token, session, 0x0123_4567).unwrap()
+        HostFire::signed(
+            &sled_protocol::secoc::RigKey::TEST,
+            token,
+            session,
+            0x0123_4567,
+        )
+        .unwrap()
     }
 
     /// A 100-sample profile: 20 hold, 30 pulse at 50 m/s², 30 brake, 20 rest.

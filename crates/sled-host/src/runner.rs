@@ -40,12 +40,12 @@ use std::time::Duration;
 use serde::Serialize;
 use sled_can::{OpenOptions, Transport};
 use sled_protocol::CanMessage;
-use sled_protocol::secoc::RigKey;
 use sled_protocol::msg::{
     AbortReason as WireReason, DaqState, HostArm, HostFire, HostProfileBegin, HostReset, HostState,
     HostStateRequest, NodeTarget, ProfileState, RejectReason, ResetScope, SledProfileStatus,
     SledState, SledStatus, StateRequestKind,
 };
+use sled_protocol::secoc::RigKey;
 use sled_record::{
     Backpressure, Level, Outcome as RecordOutcome, Peak, Producer, RecordOptions, RecordSpec,
     RecordSummary, Recorder, Signal, SignalKind, shot,
@@ -405,7 +405,8 @@ impl<'p> Shot<'p> {
             .clone()
             .unwrap_or_else(|| rig.can.interface.clone());
         // The key first: a missing or bad key stops here, before the bus.
-        let key = sled_config::key::key_for_interface(rig, &iface).map_err(|e| HostError::Rig(e.to_string()))?;
+        let key = sled_config::key::key_for_interface(rig, &iface)
+            .map_err(|e| HostError::Rig(e.to_string()))?;
         let open = || sled_can::open(&iface, &OpenOptions::default());
         let rx_tx: Arc<dyn Transport> = Arc::from(open()?);
         let ctl_tx: Arc<dyn Transport> = Arc::from(open()?);
@@ -1016,7 +1017,9 @@ impl<'p> Shot<'p> {
         });
         stop_if_aborted!();
         let (session, fire_nonce) = match &self.status {
-            Some((_, st)) if armed && st.state == SledState::Armed => (st.arm_session, st.challenge),
+            Some((_, st)) if armed && st.state == SledState::Armed => {
+                (st.arm_session, st.challenge)
+            }
             _ => {
                 let why = if self.reject_events > rejects_before {
                     format!(

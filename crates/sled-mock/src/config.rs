@@ -40,8 +40,8 @@ use crate::Error;
 use crate::channels::{Pick, pick, source_of};
 use crate::plant::PlantParams;
 use crate::rng::Rng;
-use sled_protocol::secoc::RigKey;
 use crate::sensor::SensorParams;
+use sled_protocol::secoc::RigKey;
 
 /// The sled node's own limits and timing.
 #[derive(Debug, Clone, PartialEq)]
@@ -235,8 +235,11 @@ impl MockConfig {
             init_s: 0.1,
             // The same key the host reads: a bad key file stops the rig
             // before it joins the bus.
-            key: sled_config::key::key_for_interface(rig, ov.bus.as_deref().unwrap_or(&rig.can.interface))
-                .map_err(|e| Error::Config(e.to_string()))?,
+            key: sled_config::key::key_for_interface(
+                rig,
+                ov.bus.as_deref().unwrap_or(&rig.can.interface),
+            )
+            .map_err(|e| Error::Config(e.to_string()))?,
             arming_seed: None,
         };
 

@@ -17,8 +17,7 @@ use sled_mock::driver::{Host, ShotDriver};
 use sled_protocol::CanMessage;
 use sled_protocol::integrity::{e2e_crc8, test_token};
 use sled_protocol::msg::{
-    AbortReason, HostArm, HostFire, HostState, RejectReason, ResetScope, SledState,
-    SledStatus,
+    AbortReason, HostArm, HostFire, HostState, RejectReason, ResetScope, SledState, SledStatus,
 };
 use sled_protocol::profile::ProfileUpload;
 use sled_protocol::secoc::RigKey;
@@ -38,7 +37,12 @@ fn recorded_shot(sim: &mut Sim) -> Vec<(u64, Frame)> {
             break;
         }
     }
-    assert_eq!(d.phase, sled_mock::driver::Phase::Done, "{:?}", d.why_failed);
+    assert_eq!(
+        d.phase,
+        sled_mock::driver::Phase::Done,
+        "{:?}",
+        d.why_failed
+    );
     sent
 }
 
@@ -77,12 +81,15 @@ fn assert_never_armed(sim: &Sim, after: Timestamp) {
     let st = statuses(sim, after);
     assert!(!st.is_empty());
     assert!(
-        st.iter()
-            .all(|s| !matches!(s.state, SledState::Armed | SledState::Firing | SledState::Braking)),
+        st.iter().all(|s| !matches!(
+            s.state,
+            SledState::Armed | SledState::Firing | SledState::Braking
+        )),
         "the replay armed the sled"
     );
     assert!(
-        st.iter().any(|s| s.last_reject == RejectReason::BadChallenge),
+        st.iter()
+            .any(|s| s.last_reject == RejectReason::BadChallenge),
         "no stale-challenge refusal: {:?}",
         st.last().map(|s| s.last_reject)
     );
@@ -94,7 +101,10 @@ fn a_recorded_shot_replayed_into_a_fresh_rig_never_arms_or_fires() {
     let mut first = Sim::new(config_with(&[], 1));
     let record = recorded_shot(&mut first);
     // The record holds a real arm and fire, and they fired the first rig.
-    assert_eq!((count::<HostArm>(&record), count::<HostFire>(&record)), (1, 1));
+    assert_eq!(
+        (count::<HostArm>(&record), count::<HostFire>(&record)),
+        (1, 1)
+    );
     assert!(first.rig.sled().fired_at().is_some());
 
     // Another boot of the same rig, same seed: the whole record, played
@@ -117,7 +127,7 @@ fn a_recorded_shot_replayed_into_a_fresh_rig_never_arms_or_fires() {
 fn a_record_played_back_into_the_rig_it_came_from_never_arms_it_again() {
     let mut sim = Sim::new(config_with(&[], 1));
     let record = recorded_shot(&mut sim);
-    let fired = sim.rig.sled().fired_at();
+    assert!(sim.rig.sled().fired_at().is_some());
     // The shot is over; someone resets the sled to Idle (the same boot).
     let mut h = ScriptHost::default();
     let reset = h.host.reset(ResetScope::ClearFaults).unwrap();
@@ -127,7 +137,8 @@ fn a_record_played_back_into_the_rig_it_came_from_never_arms_it_again() {
     }));
     let from = sim.now;
     play(&mut sim, &record);
-    assert_eq!(sim.rig.sled().fired_at(), fired, "fired again");
+    // The reset dropped the shot: a fire would start a new one.
+    assert_eq!(sim.rig.sled().fired_at(), None, "fired again");
     assert_never_armed(&sim, from);
 }
 
@@ -166,7 +177,11 @@ fn a_host_without_the_rig_key_can_neither_arm_nor_fire() {
     );
     // The intruder did not use the challenge up: the live host still arms.
     assert_eq!(after.challenge, st.challenge);
-    h.send(h.host.arm(token, upload.crc(), 30, after.challenge).unwrap());
+    h.send(
+        h.host
+            .arm(token, upload.crc(), 30, after.challenge)
+            .unwrap(),
+    );
     assert!(sim.run_host_until(&mut h, 100, |h| {
         h.status.is_some_and(|s| s.state == SledState::Armed)
     }));
@@ -176,7 +191,8 @@ fn a_host_without_the_rig_key_can_neither_arm_nor_fire() {
     // the wrong key, then one signed with no key at all (a made-up code).
     let st = h.status.unwrap();
     h.send(wrong.fire(token, st.arm_session, st.challenge).unwrap());
-    let mut unsigned = HostFire::signed(&RigKey::TEST, token, st.arm_session, st.challenge).unwrap();
+    let mut unsigned =
+        HostFire::signed(&RigKey::TEST, token, st.arm_session, st.challenge).unwrap();
     unsigned.mac ^= 0x1;
     h.send(with_e2e(unsigned).to_frame().unwrap());
     sim.run_host(&mut h, 50);

@@ -34,7 +34,11 @@ fn armed(sim: &mut Sim, h: &mut ScriptHost, upload: &ProfileUpload, token: u32) 
     }));
     h.upload(upload);
     assert!(sim.run_host_until(h, 1000, |h| h.status.is_some_and(|s| s.profile_loaded)));
-    h.send(h.host.arm(token, upload.crc(), 30, h.status.unwrap().challenge).unwrap());
+    h.send(
+        h.host
+            .arm(token, upload.crc(), 30, h.status.unwrap().challenge)
+            .unwrap(),
+    );
     assert!(
         sim.run_host_until(h, 100, |h| h
             .status
@@ -81,7 +85,11 @@ fn watchdog_takes_an_armed_sled_safe_when_the_host_goes_silent() {
     // The host comes back and fires with the right token and session: refused.
     h.heartbeat = true;
     let session = h.status.unwrap().arm_session;
-    h.send(h.host.fire(token, session, h.status.unwrap().challenge).unwrap());
+    h.send(
+        h.host
+            .fire(token, session, h.status.unwrap().challenge)
+            .unwrap(),
+    );
     sim.run_host(&mut h, 300);
     assert_eq!(h.status.unwrap().state, SledState::Safe);
     assert_eq!(h.status.unwrap().last_reject, RejectReason::NotArmed);
@@ -189,7 +197,11 @@ fn fire_without_arm_is_refused_and_nothing_moves() {
     h.state = HostState::Armed;
     sim.run_host(&mut h, 20);
     let before = h.status.unwrap();
-    h.send(h.host.fire(token, before.arm_session, h.status.unwrap().challenge).unwrap());
+    h.send(
+        h.host
+            .fire(token, before.arm_session, h.status.unwrap().challenge)
+            .unwrap(),
+    );
     sim.run_host(&mut h, 1000);
     let st = h.status.unwrap();
     assert_eq!(st.state, SledState::Idle);
@@ -211,7 +223,11 @@ fn a_stale_token_or_session_is_refused_and_the_right_one_fires() {
     // The token of the previous test definition (another test, same profile).
     let stale = test_token(b"yesterday's test", upload.crc());
     assert_ne!(stale, token);
-    h.send(h.host.fire(stale, session, h.status.unwrap().challenge).unwrap());
+    h.send(
+        h.host
+            .fire(stale, session, h.status.unwrap().challenge)
+            .unwrap(),
+    );
     sim.run_host(&mut h, 200);
     let st = h.status.unwrap();
     assert_eq!(
@@ -219,7 +235,11 @@ fn a_stale_token_or_session_is_refused_and_the_right_one_fires() {
         (SledState::Armed, RejectReason::BadToken)
     );
     // The right token with the previous arming's session.
-    h.send(h.host.fire(token, session.wrapping_sub(1), h.status.unwrap().challenge).unwrap());
+    h.send(
+        h.host
+            .fire(token, session.wrapping_sub(1), h.status.unwrap().challenge)
+            .unwrap(),
+    );
     sim.run_host(&mut h, 200);
     let st = h.status.unwrap();
     assert_eq!(
@@ -229,7 +249,11 @@ fn a_stale_token_or_session_is_refused_and_the_right_one_fires() {
     assert_eq!(sim.rig.sled().fired_at(), None);
     assert!(sim.rig.plant().position_m == 0.0);
     // Both right: it fires (so the refusals above were about the token and session).
-    h.send(h.host.fire(token, session, h.status.unwrap().challenge).unwrap());
+    h.send(
+        h.host
+            .fire(token, session, h.status.unwrap().challenge)
+            .unwrap(),
+    );
     assert!(sim.run_host_until(&mut h, 50, |h| {
         h.status.is_some_and(|s| s.state == SledState::Firing)
     }));
@@ -247,7 +271,11 @@ fn no_fire_after_the_arm_window() {
     }));
     h.upload(&upload);
     assert!(sim.run_host_until(&mut h, 1000, |h| h.status.is_some_and(|s| s.profile_loaded)));
-    h.send(h.host.arm(token, upload.crc(), 1, h.status.unwrap().challenge).unwrap());
+    h.send(
+        h.host
+            .arm(token, upload.crc(), 1, h.status.unwrap().challenge)
+            .unwrap(),
+    );
     assert!(sim.run_host_until(&mut h, 100, |h| {
         h.status.is_some_and(|s| s.state == SledState::Armed)
     }));
@@ -257,7 +285,11 @@ fn no_fire_after_the_arm_window() {
     assert!(sim.run_host_until(&mut h, 1100, |h| {
         h.status.is_some_and(|s| s.state == SledState::Idle)
     }));
-    h.send(h.host.fire(token, session, h.status.unwrap().challenge).unwrap());
+    h.send(
+        h.host
+            .fire(token, session, h.status.unwrap().challenge)
+            .unwrap(),
+    );
     sim.run_host(&mut h, 500);
     let st = h.status.unwrap();
     assert_eq!(st.state, SledState::Idle);

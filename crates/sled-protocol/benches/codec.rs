@@ -57,7 +57,9 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("HostArm::signed (encode + HMAC + CRC-8)", |b| {
         let k = sled_protocol::secoc::RigKey::TEST;
-        b.iter(|| HostArm::signed(&k, black_box(0xDEAD_BEEF), black_box(0x1234_5678), 30, 7).unwrap())
+        b.iter(|| {
+            HostArm::signed(&k, black_box(0xDEAD_BEEF), black_box(0x1234_5678), 30, 7).unwrap()
+        })
     });
     g.bench_function("Database::decode by name (run-time model)", |b| {
         b.iter(|| db.decode(black_box(&seat_frame)).unwrap().signals.len())

@@ -440,10 +440,7 @@ mod tests {
             interlocks_closed: false,
             ..ready(0)
         };
-        assert_eq!(
-            g.on_arm(&arm, &closed, e),
-            Err(RejectReason::InterlockOpen)
-        );
+        assert_eq!(g.on_arm(&arm, &closed, e), Err(RejectReason::InterlockOpen));
         // Interlocks closed now: the recorded refused frame still cannot arm.
         assert_eq!(
             g.on_arm(&arm, &ready(1), e),
@@ -459,17 +456,15 @@ mod tests {
         let c = g.challenge().unwrap();
         let other = RigKey::from_bytes([0x55; 16]);
         let forged = HostArm::signed(&other, TOKEN, CRC, 30, c).unwrap();
+        assert_eq!(g.on_arm(&forged, &ready(0), e), Err(RejectReason::BadMac));
         assert_eq!(
-            g.on_arm(&forged, &ready(0), e),
-            Err(RejectReason::BadMac)
+            g.challenge(),
+            Some(c),
+            "a forger cannot make the host's arm fail"
         );
-        assert_eq!(g.challenge(), Some(c), "a forger cannot make the host's arm fail");
         let s = g.on_arm(&arm_for(&g, 30), &ready(1), e).unwrap();
         let forged = HostFire::signed(&other, TOKEN, s, g.challenge().unwrap()).unwrap();
-        assert_eq!(
-            g.on_fire(&forged, &firing(2), e),
-            Err(RejectReason::BadMac)
-        );
+        assert_eq!(g.on_fire(&forged, &firing(2), e), Err(RejectReason::BadMac));
         assert!(g.is_armed());
     }
 
@@ -510,7 +505,11 @@ mod tests {
         assert!(!g2.tick(4_999_999, e));
         assert!(g2.tick(5_000_000, e));
         assert!(!g2.is_armed());
-        assert_ne!(g2.challenge(), nonce, "an expired arming's nonce is dropped");
+        assert_ne!(
+            g2.challenge(),
+            nonce,
+            "an expired arming's nonce is dropped"
+        );
     }
 
     #[test]

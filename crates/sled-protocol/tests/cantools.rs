@@ -171,8 +171,8 @@ fn cantools_decodes_our_frames_signal_for_signal() {
             30,
             0x5EED_0001,
         )
-            .unwrap()
-            .into(),
+        .unwrap()
+        .into(),
     );
     frames.push(
         msg::SledMotion {
