@@ -19,6 +19,11 @@
 //!             expected samples (default 0.1 %), beyond which the shot's data
 //!             are invalid for acceptance and scoring
 //! [[channel]] see crate::channel
+//! [security]  key_file: the rig key shared with the sled node (32 hex
+//!             digits, owner-only permissions; `~/` is the home directory,
+//!             a relative path is relative to the rig file); or key =
+//!             "test": the public test key, on a `vbus:` interface only
+//!             (also the default there). See crate::key.
 //! [mock]      the mock rig's own section (crate::mock)
 //! ```
 //!
@@ -196,6 +201,17 @@ impl DataAcceptance {
     }
 }
 
+/// Where the rig key (HOST_Arm/HOST_Fire authentication) comes from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum KeySource {
+    /// The public test key of the userspace virtual bus.
+    Test,
+    /// A key file: as written in the rig file, then resolved by
+    /// [`crate::load::load_rig`] (relative to the rig file) and by
+    /// [`crate::key::read_key`] (`~/`).
+    File(std::path::PathBuf),
+}
+
 /// A rig file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigConfig {
@@ -217,6 +233,8 @@ pub struct RigConfig {
     pub acceptance: DataAcceptance,
     /// The mock rig's section, when present.
     pub mock: Option<MockSection>,
+    /// The rig key's source (`[security]`).
+    pub key: KeySource,
 }
 
 impl RigConfig {
@@ -420,6 +438,64 @@ fn parse_acceptance(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> Option<DataA
         max_missing_seat_pct: seat?,
         max_missing_dummy_pct: dummy?,
     })
+}
+
+/// `[security]`: the rig key. `vbus`: whether the interface is the
+/// userspace virtual bus (`None`: the interface itself is in error).
+fn parse_security(
+    t: Option<Table<'_, '_>>,
+    ctx: &mut Ctx<'_>,
+    vbus: Option<bool>,
+    root_span: std::ops::Range<usize>,
+) -> Option<KeySource> {
+    let Some(mut t) = t else {
+        if vbus == Some(false) {
+            ctx.error(&root_span, "security.key_file", "missing: a rig on a SocketCAN interface needs the key it shares with its sled node (`[security] key_file = \"~/.config/sledctl/keys/NAME.key\"`, 32 hex digits, chmod 600; see docs/safety.md)");
+            return None;
+        }
+        return Some(KeySource::Test);
+    };
+    let file = t.opt_string(ctx, "key_file");
+    let key = t.opt_string(ctx, "key");
+    let span = t.span();
+    t.finish(ctx);
+    match (file, key) {
+        (Some(f), None) if f.value.trim().is_empty() => {
+            ctx.error(
+                &f.span,
+                "security.key_file",
+                "empty: expected the path of the rig's key file",
+            );
+            None
+        }
+        (Some(f), None) => Some(KeySource::File(f.value.into())),
+        (None, Some(k)) if k.value == "test" => {
+            if vbus == Some(false) {
+                ctx.error(&k.span, "security.key", "the public test key is accepted on a `vbus:` interface only: anyone can sign with it; give this rig its own key_file");
+                return None;
+            }
+            Some(KeySource::Test)
+        }
+        (None, Some(k)) => {
+            ctx.error(&k.span, "security.key", format!("`{}`: the only key written in a rig file is \"test\" (the public test key of the virtual bus); a real key goes in key_file", k.value));
+            None
+        }
+        (Some(f), Some(_)) => {
+            ctx.error(&f.span, "security", "give key_file or key, not both");
+            None
+        }
+        (None, None) => {
+            if vbus == Some(false) {
+                ctx.error(
+                    &span,
+                    "security.key_file",
+                    "missing: a rig on a SocketCAN interface needs its key file",
+                );
+                return None;
+            }
+            Some(KeySource::Test)
+        }
+    }
 }
 
 /// Where a node's id and kind are, for cross-node checks.
@@ -730,6 +806,11 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
     let mock = root
         .opt_table(ctx, "mock")
         .and_then(|t| mock::parse(t, ctx, &node_kinds, &channels));
+    let vbus = can
+        .as_ref()
+        .map(|c| matches!(c.transport, Transport::VirtualBus { .. }));
+    let root_span = root.span();
+    let key = parse_security(root.opt_table(ctx, "security"), ctx, vbus, root_span);
     root.finish(ctx);
     if !node_ok || !channels_ok {
         return None;
@@ -744,5 +825,6 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         channels,
         acceptance: acceptance?,
         mock: if ctx.has_errors() { None } else { mock },
+        key: key?,
     })
 }
