@@ -28,7 +28,7 @@ pub mod writer;
 pub use error::{RecordError, Result};
 pub use queue::{Backpressure, CanBus, Producer, PushError, SignalGroup};
 pub use reader::{
-    Attachment, Ending, EventRecord, FrameRecord, Integrity, Listing, Loss, Record, Series,
+    Attachment, Ending, EventRecord, FileState, FrameRecord, Integrity, Listing, Loss, Record, Series,
     SignalInfo, StateRecord, TopicInfo, list_dir, peek,
 };
 pub use types::{

@@ -79,20 +79,56 @@ impl std::fmt::Display for Ending {
     }
 }
 
+/// What state a record's file is in, as `log info` names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FileState {
+    /// Closed by the recorder and every record in it intact.
+    Complete,
+    /// Never closed (a crash, a kill, a cut copy): everything up to where it ends was read.
+    Truncated,
+    /// Closed by the recorder, but some of its records are unreadable: they were skipped and
+    /// everything else was read.
+    Damaged,
+}
+
+impl FileState {
+    pub fn word(self) -> &'static str {
+        match self {
+            FileState::Complete => "complete",
+            FileState::Truncated => "truncated",
+            FileState::Damaged => "damaged",
+        }
+    }
+}
+
 /// How much of the file could be read.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Integrity {
-    /// Footer and closing magic present: the recorder closed this file.
+    /// `complete`, `truncated` or `damaged`.
+    pub state: FileState,
+    /// The recorder closed this file (a footer, or a data end record and the closing magic
+    /// when the footer itself is damaged).
     pub complete: bool,
     pub file_bytes: u64,
     /// Bytes from the start up to the end of the last record that could be framed.
     pub readable_bytes: u64,
     /// Chunks read intact.
     pub chunks: usize,
-    /// Chunks whose data failed its CRC or decompression (skipped).
+    /// Chunks the record holds, as far as known: from the summary's chunk index when it is
+    /// intact, else the chunks found (intact and damaged).
+    pub total_chunks: usize,
+    /// Chunks whose data failed its CRC or decompression, or could not be found (skipped).
     pub damaged_chunks: usize,
+    /// Other records skipped as damaged (attachments, metadata, summary records, a record
+    /// whose length field is damaged).
+    pub damaged_records: usize,
     /// Messages recovered (in intact chunks).
     pub messages: u64,
+    /// Messages estimated lost in the damaged chunks: exact from the summary's statistics
+    /// when they are intact, else counted from the damaged chunks' message indexes, else the
+    /// mean of the intact chunks times the damaged ones.
+    pub lost_messages_estimate: u64,
     /// Log time span of the recovered messages, s from the time origin.
     pub first_s: Option<f64>,
     pub last_s: Option<f64>,
@@ -103,27 +139,50 @@ pub struct Integrity {
 }
 
 impl Integrity {
-    /// One sentence for a person: "complete", or what was recovered of a truncated record.
+    /// One sentence for a person: "complete", what was lost of a damaged record, or what was
+    /// recovered of a truncated one.
     pub fn describe(&self) -> String {
         let span = match (self.first_s, self.last_s) {
             (Some(a), Some(b)) => format!(", t = {a:.3} s to {b:.3} s"),
             _ => String::new(),
         };
-        let head = if self.complete {
-            format!(
+        let head = match self.state {
+            FileState::Complete => format!(
                 "complete: {} messages in {} chunks{span}",
                 self.messages, self.chunks
-            )
-        } else {
-            format!(
-                "truncated: recovered {} messages in {} intact chunks{span}; {} of {} bytes readable",
-                self.messages, self.chunks, self.readable_bytes, self.file_bytes
-            )
+            ),
+            FileState::Damaged => format!(
+                "damaged: {} of {} chunks unreadable, about {} messages lost; recovered {} messages in {} intact chunks{span}",
+                self.damaged_chunks,
+                self.total_chunks,
+                self.lost_messages_estimate,
+                self.messages,
+                self.chunks
+            ),
+            FileState::Truncated => {
+                let skipped = if self.damaged_chunks > 0 {
+                    format!(
+                        "; {} damaged chunks skipped, about {} messages lost",
+                        self.damaged_chunks, self.lost_messages_estimate
+                    )
+                } else {
+                    String::new()
+                };
+                format!(
+                    "truncated: recovered {} messages in {} intact chunks{span}; {} of {} bytes readable{skipped}",
+                    self.messages, self.chunks, self.readable_bytes, self.file_bytes
+                )
+            }
         };
         match &self.problem {
             Some(p) => format!("{head} ({p})"),
             None => head,
         }
+    }
+
+    /// Everything the recorder wrote is here: closed and nothing damaged.
+    pub fn is_whole(&self) -> bool {
+        self.state == FileState::Complete
     }
 }
 
@@ -341,6 +400,129 @@ fn opcode_name(op: u8) -> &'static str {
     }
 }
 
+/// An opcode this reader knows (the MCAP spec's 0x01..=0x0F). Anything else where a record
+/// should start, below the range reserved for private records, means the framing is lost.
+fn known_opcode(opcode: u8) -> bool {
+    (op::HEADER..=op::DATA_END).contains(&opcode)
+}
+
+/// Whether a record header at `pos` frames: a known opcode and a length that fits the file.
+fn header_fits(buf: &[u8], pos: usize) -> Option<usize> {
+    let head = buf.get(pos..pos.checked_add(9)?)?;
+    if !known_opcode(head[0]) {
+        return None;
+    }
+    let len = u64::from_le_bytes(head[1..9].try_into().ok()?);
+    let end = (pos as u64 + 9).checked_add(len)?;
+    (end <= buf.len() as u64).then_some(end as usize)
+}
+
+/// Whether `pos` is where a record may end: the end of the file, the closing magic, or the
+/// start of another record that frames.
+fn boundary_ok(buf: &[u8], pos: usize) -> bool {
+    pos == buf.len() || &buf[pos..] == MAGIC || header_fits(buf, pos).is_some()
+}
+
+/// Whether a whole valid record starts at `pos`: it frames, the next one frames too, and it
+/// parses (a chunk: its data decompress and match their CRC; an attachment: its CRC).
+fn valid_record_at(buf: &[u8], pos: usize) -> bool {
+    let Some(end) = header_fits(buf, pos) else {
+        return false;
+    };
+    if !boundary_ok(buf, end) {
+        return false;
+    }
+    let opcode = buf[pos];
+    if opcode == op::HEADER {
+        return false; // only ever at the start
+    }
+    if opcode == op::CHUNK {
+        return for_each_in_chunk(&buf[pos..end], MAX_CHUNK_UNCOMPRESSED as usize, |_| {}).is_ok();
+    }
+    parse(opcode, &buf[pos + 9..end]).is_ok()
+}
+
+/// What an intact summary section says about the data section: where every record it indexes
+/// starts (checked against the file), how many chunks and messages there are.
+#[derive(Default)]
+struct SummaryMap {
+    /// Offsets of the chunks, their message indexes, attachments and metadata records, and of
+    /// the data end record: the places to resume at after damage.
+    starts: BTreeSet<usize>,
+    chunk_starts: BTreeSet<usize>,
+    chunks: usize,
+    messages: Option<u64>,
+}
+
+impl SummaryMap {
+    /// Reads the footer at the end of the file and the summary it points to. `None` when
+    /// either is missing or damaged (then the reader resynchronises by scanning).
+    fn read(buf: &[u8]) -> Option<SummaryMap> {
+        // The footer record is 9 + 20 bytes, followed by the closing magic.
+        let footer_at = buf.len().checked_sub(MAGIC.len() + 29)?;
+        if !buf.ends_with(MAGIC) || buf[footer_at] != op::FOOTER {
+            return None;
+        }
+        let McapRecord::Footer(footer) = parse(op::FOOTER, &buf[footer_at + 9..footer_at + 29])
+            .ok()?
+        else {
+            return None;
+        };
+        let summary_start = usize::try_from(footer.summary_start).ok()?;
+        if summary_start <= MAGIC.len() || summary_start >= footer_at {
+            return None;
+        }
+        let section = &buf[..footer_at];
+        let mut map = SummaryMap::default();
+        let mut pos = summary_start;
+        let frames_chunk = |at: u64, len: u64| {
+            usize::try_from(at).ok().filter(|&at| {
+                header_fits(buf, at).is_some_and(|end| buf[at] == op::CHUNK && (end - at) as u64 == len)
+            })
+        };
+        while pos < section.len() {
+            let end = header_fits(section, pos)?;
+            match parse(section[pos], &section[pos + 9..end]).ok()? {
+                McapRecord::ChunkIndex(ci) => {
+                    let at = frames_chunk(ci.chunk_start_offset, ci.chunk_length)?;
+                    map.starts.insert(at);
+                    map.chunk_starts.insert(at);
+                    for off in ci.message_index_offsets.values() {
+                        map.starts.insert(usize::try_from(*off).ok()?);
+                    }
+                    map.chunks += 1;
+                }
+                McapRecord::AttachmentIndex(ai) => {
+                    map.starts.insert(usize::try_from(ai.offset).ok()?);
+                }
+                McapRecord::MetadataIndex(mi) => {
+                    map.starts.insert(usize::try_from(mi.offset).ok()?);
+                }
+                McapRecord::Statistics(st) => map.messages = Some(st.message_count),
+                _ => {}
+            }
+            pos = end;
+        }
+        // The data end record (9 + 4 bytes) sits just before the summary.
+        if let Some(de) = summary_start.checked_sub(13)
+            && buf[de] == op::DATA_END
+        {
+            map.starts.insert(de);
+        }
+        map.starts.insert(summary_start);
+        Some(map)
+    }
+}
+
+/// Where to resume reading after damage at `pos`: the next record the summary indexes, or
+/// (without a summary) the next byte where a whole valid record starts.
+fn resync(buf: &[u8], pos: usize, map: Option<&SummaryMap>) -> Option<usize> {
+    if let Some(m) = map {
+        return m.starts.range(pos + 1..).next().copied();
+    }
+    (pos + 1..buf.len().saturating_sub(9)).find(|&p| valid_record_at(buf, p))
+}
+
 /// Parses one record body, turning any panic of the parser into an error (a damaged file must
 /// never bring the reader down).
 fn parse(opcode: u8, body: &[u8]) -> std::result::Result<McapRecord<'_>, String> {
@@ -459,6 +641,7 @@ impl Record {
             return Err(RecordError::NotMcap { path, detail });
         }
         let file_bytes = bytes.len() as u64;
+        let map = SummaryMap::read(&bytes);
         let mut walker = Walker {
             buf: &bytes,
             pos: MAGIC.len(),
@@ -473,6 +656,18 @@ impl Record {
         let mut loss_msgs: BTreeMap<(String, String), LossJson> = BTreeMap::new();
         let mut outcome_msg: Option<OutcomeJson> = None;
         let mut damaged = 0usize;
+        let mut damaged_records = 0usize;
+        // Messages the damaged chunks held, from their message indexes; and how many damaged
+        // chunks had no readable index.
+        let mut lost_indexed = 0u64;
+        let mut damaged_unindexed = 0usize;
+        // The last record was a damaged chunk: `Some(whether an index of it was read)`.
+        let mut pending: Option<bool> = None;
+        fn settle(pending: &mut Option<bool>, unindexed: &mut usize) {
+            if pending.take() == Some(false) {
+                *unindexed += 1;
+            }
+        }
         let mut problems: Vec<String> = Vec::new();
         let mut data_end = false;
         let mut footer_ok = false;
@@ -480,7 +675,33 @@ impl Record {
         let mut first_record = true;
 
         loop {
-            let (offset, opcode, body) = match walker.next() {
+            let at = walker.pos;
+            let step = walker.next();
+            // The framing is lost at `at` (a damaged length or opcode): resume at the next
+            // valid record, or stop there when there is none (a cut file).
+            let lost_framing = match &step {
+                Step::Cut(_) => !first_record,
+                Step::Record(_, c, _) => !first_record && !known_opcode(*c) && *c < 0x80,
+                Step::End => false,
+            };
+            if lost_framing {
+                if let Some(next) = resync(&bytes, at, map.as_ref()) {
+                    if bytes[at] == op::CHUNK || map.as_ref().is_some_and(|m| m.chunk_starts.contains(&at)) {
+                        damaged += 1;
+                        settle(&mut pending, &mut damaged_unindexed);
+                        pending = Some(false);
+                    } else {
+                        damaged_records += 1;
+                    }
+                    problems.push(format!(
+                        "the record at byte {at} has a damaged length or type; {} bytes skipped, reading resumed at byte {next}",
+                        next - at
+                    ));
+                    walker.pos = next;
+                    continue;
+                }
+            }
+            let (offset, opcode, body) = match step {
                 Step::Record(o, c, b) => (o, c, b),
                 Step::End => {
                     if !footer_ok {
@@ -506,26 +727,53 @@ impl Record {
             first_record = false;
             let end = walker.pos as u64;
             if opcode == op::MESSAGE_INDEX {
+                if pending.is_some()
+                    && let Ok(McapRecord::MessageIndex(ix)) = parse(opcode, body)
+                {
+                    lost_indexed += ix.records.len() as u64;
+                    pending = Some(true);
+                }
                 readable = end;
                 continue;
             }
+            settle(&mut pending, &mut damaged_unindexed);
             let rec = match parse(opcode, body) {
                 Ok(r) => r,
-                Err(e) => {
-                    if opcode == op::CHUNK {
-                        // The framing is intact, so the next record can still be read.
-                        damaged += 1;
-                        problems.push(format!(
-                            "the chunk at byte {offset} is damaged ({e}); skipped"
-                        ));
-                        readable = end;
-                        continue;
-                    }
+                Err(e) if opcode == op::HEADER => {
                     problems.push(format!(
                         "{} at byte {offset} is unreadable ({e}); reading stopped there",
                         opcode_name(opcode)
                     ));
                     break;
+                }
+                Err(e) => {
+                    // With a sound boundary after it, only this record is damaged: skip it by
+                    // its length. Otherwise its length is damaged too: resynchronise.
+                    let next = if boundary_ok(&bytes, end as usize) {
+                        Some(end as usize)
+                    } else {
+                        resync(&bytes, offset, map.as_ref())
+                    };
+                    if opcode == op::CHUNK {
+                        damaged += 1;
+                        pending = Some(false);
+                    } else {
+                        damaged_records += 1;
+                    }
+                    let Some(next) = next else {
+                        problems.push(format!(
+                            "{} at byte {offset} is unreadable ({e}) and nothing readable follows it; reading stopped there",
+                            opcode_name(opcode)
+                        ));
+                        break;
+                    };
+                    problems.push(format!(
+                        "{} at byte {offset} is damaged ({e}); skipped",
+                        opcode_name(opcode)
+                    ));
+                    readable = next as u64;
+                    walker.pos = next;
+                    continue;
                 }
             };
             readable = end;
@@ -550,6 +798,7 @@ impl Record {
                             "the chunk at byte {offset} is damaged (it claims {} bytes uncompressed); skipped",
                             header.uncompressed_size
                         ));
+                        pending = Some(false);
                         continue;
                     }
                     let mut found_channels: Vec<(u16, ChannelDef)> = Vec::new();
@@ -596,6 +845,13 @@ impl Record {
                         problems.push(format!(
                             "the chunk at byte {offset} is damaged ({e}); skipped"
                         ));
+                        pending = Some(false);
+                        // Its length may be what is damaged: then resume at the next record.
+                        if !boundary_ok(&bytes, walker.pos)
+                            && let Some(next) = resync(&bytes, offset, map.as_ref())
+                        {
+                            walker.pos = next;
+                        }
                         continue;
                     }
                     for (id, name) in found_schemas {
@@ -647,8 +903,15 @@ impl Record {
                     data: data.into_owned(),
                 }),
                 McapRecord::DataEnd(_) => data_end = true,
-                McapRecord::Footer(_) => {
+                McapRecord::Footer(footer) => {
                     let rest = &bytes[walker.pos..];
+                    if footer.summary_start != 0 && map.is_none() {
+                        damaged_records += 1;
+                        problems.push(format!(
+                            "the footer at byte {offset}, or the summary it points to (at byte {}), is damaged; the data were read without them",
+                            footer.summary_start
+                        ));
+                    }
                     if rest == MAGIC {
                         footer_ok = data_end;
                         readable = file_bytes;
@@ -775,7 +1038,35 @@ impl Record {
             })
             .collect();
 
-        let complete = footer_ok;
+        settle(&mut pending, &mut damaged_unindexed);
+        // Closed by the recorder: a footer, or (the footer itself damaged) the data end record
+        // and the closing magic.
+        let complete = footer_ok || (data_end && bytes.ends_with(MAGIC));
+        if complete && !footer_ok {
+            damaged_records += 1;
+            problems.push(
+                "the footer is damaged, but the data end record and the closing magic are there"
+                    .into(),
+            );
+        }
+        let total_chunks = map
+            .as_ref()
+            .map_or(chunk_locs.len() + damaged, |m| m.chunks.max(chunk_locs.len()));
+        let damaged_chunks = damaged.max(total_chunks - chunk_locs.len());
+        let lost_messages_estimate = match map.as_ref().and_then(|m| m.messages) {
+            Some(written) => written.saturating_sub(total),
+            None => {
+                let mean = total.checked_div(chunk_locs.len() as u64).unwrap_or(0);
+                lost_indexed + mean * damaged_unindexed as u64
+            }
+        };
+        let state = if !complete {
+            FileState::Truncated
+        } else if damaged_chunks > 0 || damaged_records > 0 {
+            FileState::Damaged
+        } else {
+            FileState::Complete
+        };
         let outcome_meta = metadata
             .iter()
             .rev()
@@ -812,12 +1103,16 @@ impl Record {
             })
             .collect();
         let integrity = Integrity {
+            state,
             complete,
             file_bytes,
             readable_bytes: readable,
             chunks: chunk_locs.len(),
-            damaged_chunks: damaged,
+            total_chunks,
+            damaged_chunks,
+            damaged_records,
             messages: total,
+            lost_messages_estimate,
             first_s: all_first.map(to_s),
             last_s: all_last.map(to_s),
             partial_name: is_partial(&path),
@@ -1128,6 +1423,31 @@ impl Record {
         self.metadata_as(META_SUMMARY).ok().flatten()
     }
 
+    /// This record as a line of `log list`.
+    pub fn listing(&self) -> Listing {
+        let field = |k: &str| {
+            self.metadata(META_RECORD)
+                .and_then(|m| m.get(k))
+                .cloned()
+                .unwrap_or_default()
+        };
+        Listing {
+            path: self.path.clone(),
+            test_id: self.spec.test_id.clone(),
+            started_utc: field("started_utc"),
+            rig: self.spec.rig.clone(),
+            pulse: self.spec.pulse.clone(),
+            seat: self.spec.seat.clone(),
+            ending: self.ending.clone(),
+            file_bytes: self.integrity.file_bytes,
+            lost_messages: self
+                .metadata(META_OUTCOME)
+                .and_then(|m| m.get("lost_messages"))
+                .and_then(|v| v.parse().ok()),
+            peaks: self.summary().map(|s| s.peaks).unwrap_or_default(),
+        }
+    }
+
     pub fn attachments(&self) -> &[Attachment] {
         &self.attachments
     }
@@ -1180,6 +1500,7 @@ pub fn peek(path: &Path) -> Result<Listing> {
     let mut meta: Vec<(String, BTreeMap<String, String>)> = Vec::new();
     let mut complete = false;
     let mut first = true;
+    let mut stopped_early = false;
     while pos + 9 <= file_bytes {
         let mut head = [0u8; 9];
         f.read_exact(&mut head).map_err(io)?;
@@ -1187,7 +1508,8 @@ pub fn peek(path: &Path) -> Result<Listing> {
         let mut lb = [0u8; 8];
         lb.copy_from_slice(&head[1..]);
         let len = u64::from_le_bytes(lb);
-        if len > file_bytes - pos - 9 {
+        if len > file_bytes - pos - 9 || (!first && !known_opcode(opcode) && opcode < 0x80) {
+            stopped_early = true;
             break;
         }
         if first && opcode != op::HEADER {
@@ -1215,12 +1537,20 @@ pub fn peek(path: &Path) -> Result<Listing> {
                     break;
                 }
                 Ok(_) => {}
-                Err(_) => break,
+                Err(_) => {
+                    stopped_early = true;
+                    break;
+                }
             }
         } else {
             f.seek(SeekFrom::Current(len as i64)).map_err(io)?;
         }
         pos += 9 + len;
+    }
+    if stopped_early && library.is_some() {
+        // A damaged record, or one cut short: the full reader skips the damage and finds the
+        // outcome written after it (or says the file is truncated).
+        return Record::open(path).map(|r| r.listing());
     }
     let Some(library) = library else {
         return Err(RecordError::NotMcap {

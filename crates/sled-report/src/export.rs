@@ -147,9 +147,10 @@ pub fn export_csv(shot: &Shot, dir: &Path) -> Result<ExportSummary> {
 
 fn truncation_notes(shot: &Shot) -> Vec<String> {
     let mut notes = Vec::new();
-    if shot.ending == sled_record::Ending::Truncated {
+    if !shot.integrity.is_whole() {
         notes.push(format!(
-            "the record is truncated: {}; exported what was recovered",
+            "the record is {}: {}; exported what was recovered",
+            shot.integrity.state.word(),
             shot.integrity.describe()
         ));
     }

@@ -284,8 +284,15 @@ fn ending(h: &mut String, r: &Report) {
     let i = &e.integrity;
     let _ = writeln!(
         h,
-        "<tr><th>file</th><td>{} of {} bytes readable, {} chunks intact, {} damaged, {} messages</td></tr>",
-        i.readable_bytes, i.file_bytes, i.chunks, i.damaged_chunks, i.messages
+        "<tr><th>file</th><td>{}: {} of {} bytes readable, {} of {} chunks intact, {} damaged, {} messages, about {} lost to damage</td></tr>",
+        i.state.word(),
+        i.readable_bytes,
+        i.file_bytes,
+        i.chunks,
+        i.total_chunks,
+        i.damaged_chunks,
+        i.messages,
+        i.lost_messages_estimate
     );
     let _ = writeln!(
         h,

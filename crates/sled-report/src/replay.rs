@@ -87,9 +87,10 @@ pub fn replay(
 ) -> Result<(ReplayReport, Report)> {
     let resim: Resim = resimulate(shot, setup)?;
     let mut notes = Vec::new();
-    if shot.ending == Ending::Truncated {
+    if !shot.integrity.is_whole() {
         notes.push(format!(
-            "the record is truncated ({}); the replay runs on the {} samples of {} that were recovered, to {:.4} s",
+            "the record is {} ({}); the replay runs on the {} samples of {} that were recovered, to {:.4} s",
+            shot.integrity.state.word(),
             shot.integrity.describe(),
             resim.samples,
             resim.input,

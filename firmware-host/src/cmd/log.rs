@@ -393,7 +393,7 @@ fn export(path: &Path, channel: &str, csv: &Path) -> anyhow::Result<ExitCode> {
             csv.display()
         );
     }
-    if rec.ending() == &Ending::Truncated {
+    if !rec.integrity().is_whole() {
         eprintln!("note: {}", rec.integrity().describe());
     }
     Ok(ExitCode::SUCCESS)
