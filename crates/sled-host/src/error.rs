@@ -17,8 +17,10 @@ pub enum HostError {
     Protocol(#[from] sled_protocol::Error),
     #[error("the CAN bus: {0}")]
     Can(#[from] sled_can::Error),
+    /// Not a `source` as well: its text is in the message, and a chain printer (anyhow's
+    /// `{:#}`) would print it twice.
     #[error("the record: {0}")]
-    Record(#[from] sled_record::RecordError),
+    Record(sled_record::RecordError),
     #[error("the analysis: {0}")]
     Analysis(#[from] sled_analysis::AnalysisError),
     #[error("the learning update: {0}")]
@@ -45,11 +47,47 @@ pub enum HostError {
 /// Shorthand for results of this crate.
 pub type Result<T, E = HostError> = std::result::Result<T, E>;
 
+impl From<sled_record::RecordError> for HostError {
+    fn from(e: sled_record::RecordError) -> Self {
+        HostError::Record(e)
+    }
+}
+
 impl HostError {
     pub(crate) fn config(file: impl Into<String>, why: impl Into<String>) -> Self {
         HostError::Config {
             file: file.into(),
             why: why.into(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What anyhow's `{:#}` prints: the error and each source, joined.
+    fn chain_text(e: &dyn std::error::Error) -> String {
+        let mut text = e.to_string();
+        let mut next = e.source();
+        while let Some(s) = next {
+            text.push_str(": ");
+            text.push_str(&s.to_string());
+            next = s.source();
+        }
+        text
+    }
+
+    #[test]
+    fn a_record_error_is_printed_once() {
+        let e = HostError::from(sled_record::RecordError::Io {
+            path: "/data/shot.mcap.partial".into(),
+            action: "writing",
+            cause: std::io::Error::from_raw_os_error(28),
+        });
+        let text = chain_text(&e);
+        assert_eq!(text.matches("No space left on device").count(), 1, "{text}");
+        assert_eq!(text.matches("/data/shot.mcap.partial").count(), 1, "{text}");
+        assert!(text.starts_with("the record: "), "{text}");
     }
 }

@@ -1,4 +1,7 @@
 //! The one error type of the recorder and the reader.
+//!
+//! Each message holds its cause's text, and the cause is not also handed out as a `source`:
+//! a chain printer (anyhow's `{:#}`) would print it a second time.
 
 use std::path::PathBuf;
 
@@ -6,12 +9,11 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
     /// The file system refused something (create, write, sync, rename, read).
-    #[error("{}: {action}: {source}", path.display())]
+    #[error("{}: {action}: {cause}", path.display())]
     Io {
         path: PathBuf,
         action: &'static str,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A recorded test is never overwritten, and neither is the partial file a crash left behind.
     #[error("{} already exists: a recorded test is never overwritten (choose another test id or move the file)", path.display())]
@@ -33,19 +35,17 @@ pub enum RecordError {
     #[error("too many {what}: at most {max}")]
     Limit { what: &'static str, max: usize },
     /// The MCAP library refused a write.
-    #[error("{}: writing MCAP ({action}): {source}", path.display())]
+    #[error("{}: writing MCAP ({action}): {cause}", path.display())]
     Mcap {
         path: PathBuf,
         action: &'static str,
-        #[source]
-        source: mcap::McapError,
+        cause: mcap::McapError,
     },
     /// A value could not be turned into JSON (metadata from a struct).
-    #[error("{context}: {source}")]
+    #[error("{context}: {cause}")]
     Json {
         context: String,
-        #[source]
-        source: serde_json::Error,
+        cause: serde_json::Error,
     },
     /// The requested channel is not in the record.
     #[error("{}: no channel {name:?}; the record has: {available}", path.display())]
@@ -60,6 +60,32 @@ pub enum RecordError {
         path: PathBuf,
         name: String,
         candidates: String,
+    },
+    /// The record's directory has not the room for the record: refused before arming.
+    #[error(
+        "{}: not enough free space for the record: {} free, {} needed (three times the record's estimated {})",
+        dir.display(),
+        crate::space::human_bytes(*free_bytes),
+        crate::space::human_bytes(*needed_bytes),
+        crate::space::human_bytes(*estimate_bytes)
+    )]
+    NoRoom {
+        dir: PathBuf,
+        free_bytes: u64,
+        needed_bytes: u64,
+        estimate_bytes: u64,
+    },
+    /// Writing the record failed and so did writing it to the fallback directory: the record
+    /// as far as the disk took it is in `partial`.
+    #[error(
+        "{}: writing the record failed ({primary}), and so did writing it to the fallback directory ({fallback}); what the disk took is in {}",
+        path.display(),
+        path.display()
+    )]
+    Fallback {
+        path: PathBuf,
+        primary: String,
+        fallback: String,
     },
     /// The writer thread stopped (it failed earlier, or panicked).
     #[error("recorder for {}: {detail}", path.display())]
@@ -77,7 +103,7 @@ impl RecordError {
         RecordError::Io {
             path: path.into(),
             action,
-            source,
+            cause: source,
         }
     }
 }

@@ -22,6 +22,7 @@ pub mod names;
 pub mod queue;
 pub mod reader;
 pub mod shot;
+pub mod space;
 pub mod types;
 pub mod writer;
 

@@ -1412,9 +1412,9 @@ impl Record {
         };
         serde_json::from_str(json)
             .map(Some)
-            .map_err(|source| RecordError::Json {
+            .map_err(|cause| RecordError::Json {
                 context: format!("{}: metadata {name}", self.path.display()),
-                source,
+                cause,
             })
     }
 

@@ -21,11 +21,11 @@
 
 use std::collections::{BTreeMap, HashSet};
 use std::fs::{File, OpenOptions};
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::mpsc;
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::{Arc, Condvar, Mutex, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -39,7 +39,62 @@ use crate::names::{self, *};
 use crate::queue::*;
 use crate::types::*;
 
-type McapWriter = mcap::Writer<NoSeek<BufWriter<File>>>;
+type McapWriter = mcap::Writer<NoSeek<BufWriter<Sink>>>;
+
+/// Where the record's bytes go: the `.mcap.partial` file until a write to it fails (a full
+/// disk, a failing drive), then memory, up to a bound. A record kept in memory is written
+/// whole to the fallback directory when it closes ([`RecordOptions::fallback_dir`]).
+struct Sink {
+    out: Box<dyn Write + Send>,
+    /// Bytes the file took.
+    written: u64,
+    /// Everything after `written`, once the file failed.
+    spill: Option<Vec<u8>>,
+    limit: usize,
+    /// Why the file failed (set once; read by the writer's status).
+    why: Arc<OnceLock<String>>,
+}
+
+impl Sink {
+    fn spill(&mut self, e: &std::io::Error) -> &mut Vec<u8> {
+        let _ = self.why.set(e.to_string());
+        self.spill.get_or_insert_with(Vec::new)
+    }
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let limit = self.limit;
+        let spill = match &mut self.spill {
+            Some(s) => s,
+            None => match self.out.write(buf) {
+                Ok(n) => {
+                    self.written += n as u64;
+                    return Ok(n);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => return Err(e),
+                Err(e) => self.spill(&e),
+            },
+        };
+        if spill.len() + buf.len() > limit {
+            return Err(std::io::Error::other(format!(
+                "the file failed and the {} of memory the record may use instead are full",
+                crate::space::human_bytes(limit as u64)
+            )));
+        }
+        spill.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        if self.spill.is_none()
+            && let Err(e) = self.out.flush()
+        {
+            self.spill(&e);
+        }
+        Ok(())
+    }
+}
 
 /// Chunk compression.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,6 +122,15 @@ pub struct RecordOptions {
     pub sync_chunks: bool,
     /// How long the writer sleeps when every queue is empty.
     pub idle_sleep: Duration,
+    /// Reserve this many bytes for the file when it is created (the record's estimated size,
+    /// [`crate::space`]), so a disk filled by something else during the shot cannot cost it;
+    /// 0: no reservation. Given back when the record closes.
+    pub reserve_bytes: u64,
+    /// Where the whole record is written when writing its file fails; `None`: nowhere (the
+    /// record then fails at close with what the disk took left in the partial file).
+    pub fallback_dir: Option<PathBuf>,
+    /// The most memory the record's data may take once its file failed.
+    pub max_memory_bytes: usize,
 }
 
 impl Default for RecordOptions {
@@ -78,9 +142,16 @@ impl Default for RecordOptions {
             queue_capacity: 1 << 16,
             sync_chunks: true,
             idle_sleep: Duration::from_millis(1),
+            reserve_bytes: 0,
+            fallback_dir: None,
+            max_memory_bytes: DEFAULT_MAX_MEMORY_BYTES,
         }
     }
 }
+
+/// The default bound on the memory a record may use once its file failed: a shot's record is
+/// megabytes (docs/performance.md), so this holds many times a long shot.
+pub const DEFAULT_MAX_MEMORY_BYTES: usize = 256 << 20;
 
 /// One producer queue's statistics.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
@@ -119,6 +190,9 @@ pub struct Status {
     pub queues: Vec<QueueStats>,
     /// Set when the writer failed (disk full, ...): nothing more is being recorded.
     pub failed: Option<String>,
+    /// Set when writing the file failed and the record is being kept in memory, for the
+    /// fallback directory: why the file failed.
+    pub in_memory: Option<String>,
 }
 
 /// What [`Recorder::finish`] hands back.
@@ -133,6 +207,9 @@ pub struct FinishedRecord {
     pub lost_messages: u64,
     pub losses: Vec<LossReport>,
     pub queues: Vec<QueueStats>,
+    /// Set when the record's directory failed and the record was written to the fallback
+    /// directory instead (`path` is there): why the directory failed.
+    pub fallback: Option<String>,
 }
 
 pub(crate) enum TopicBody {
@@ -196,19 +273,19 @@ fn mcap_err<'a>(
     path: &'a Path,
     action: &'static str,
 ) -> impl FnOnce(mcap::McapError) -> RecordError + 'a {
-    move |source| RecordError::Mcap {
+    move |cause| RecordError::Mcap {
         path: path.to_path_buf(),
         action,
-        source,
+        cause,
     }
 }
 
 /// Turns a serialisable value into a flat metadata map (`a.b.c` keys, scalars as text, arrays
 /// as JSON text) plus its exact JSON under [`META_JSON_KEY`].
 pub fn flatten_metadata(value: &impl Serialize, context: &str) -> Result<BTreeMap<String, String>> {
-    let v = serde_json::to_value(value).map_err(|source| RecordError::Json {
+    let v = serde_json::to_value(value).map_err(|cause| RecordError::Json {
         context: format!("metadata {context}"),
-        source,
+        cause,
     })?;
     let mut map = BTreeMap::new();
     fn walk(prefix: &str, v: &serde_json::Value, map: &mut BTreeMap<String, String>) {
@@ -244,6 +321,17 @@ impl Recorder {
     /// Starts the record of one test in `dir` (created if missing): `<test-id>.mcap.partial`
     /// until it is closed. Refuses to overwrite a finished or partial record of the same id.
     pub fn create(dir: &Path, spec: &RecordSpec, options: RecordOptions) -> Result<Recorder> {
+        Recorder::create_with_sink(dir, spec, options, |f| Box::new(f))
+    }
+
+    /// [`Recorder::create`], with the file's writes going through `wrap` (tests put a sink
+    /// there that fails after so many bytes, as a full disk does).
+    pub fn create_with_sink(
+        dir: &Path,
+        spec: &RecordSpec,
+        options: RecordOptions,
+        wrap: impl FnOnce(File) -> Box<dyn Write + Send>,
+    ) -> Result<Recorder> {
         check_test_id(&spec.test_id)?;
         if options.queue_capacity == 0 {
             return Err(RecordError::Limit {
@@ -269,9 +357,31 @@ impl Recorder {
             }
             Err(e) => return Err(RecordError::io(&partial, "creating the record", e)),
         };
+        if options.reserve_bytes > 0
+            && let Err(e) = crate::space::reserve(&file, options.reserve_bytes)
+        {
+            drop(file);
+            let _ = std::fs::remove_file(&partial);
+            return Err(RecordError::io(
+                &partial,
+                "reserving the record's estimated size",
+                e,
+            ));
+        }
         let sync_file = file
             .try_clone()
             .map_err(|e| RecordError::io(&partial, "opening the record for syncing", e))?;
+        let own_file = file
+            .try_clone()
+            .map_err(|e| RecordError::io(&partial, "opening the record", e))?;
+        let why = Arc::new(OnceLock::new());
+        let sink = Sink {
+            out: wrap(file),
+            written: 0,
+            spill: None,
+            limit: options.max_memory_bytes,
+            why: why.clone(),
+        };
         let (compression, level) = match options.compression {
             Compression::Zstd { level } => (Some(mcap::Compression::Zstd), level),
             Compression::Lz4 => (Some(mcap::Compression::Lz4), 0),
@@ -291,7 +401,7 @@ impl Recorder {
                 "{LIBRARY_PREFIX} {}; mcap-rs 0.26",
                 env!("CARGO_PKG_VERSION")
             ))
-            .create(NoSeek::new(BufWriter::with_capacity(1 << 18, file)))
+            .create(NoSeek::new(BufWriter::with_capacity(1 << 18, sink)))
             .map_err(mcap_err(&partial, "header"))?;
 
         let mut identity = flatten_metadata(spec, META_RECORD)?;
@@ -374,6 +484,8 @@ impl Recorder {
             final_path,
             mcap: Some(mcap),
             sync_file: Some(sync_file),
+            file: Some(own_file),
+            file_failed: why,
             options,
             time_origin_ns: spec.time_origin_ns,
             buf: Vec::with_capacity(1024),
@@ -846,6 +958,10 @@ struct WriterState {
     final_path: PathBuf,
     mcap: Option<McapWriter>,
     sync_file: Option<File>,
+    /// The file itself, to give back its reservation and sync it at close.
+    file: Option<File>,
+    /// Why writing the file failed, once it did (the sink sets it).
+    file_failed: Arc<OnceLock<String>>,
     options: RecordOptions,
     time_origin_ns: u64,
     buf: Vec<u8>,
@@ -1232,6 +1348,23 @@ impl WriterState {
             return;
         };
         st.messages_written = self.messages;
+        if st.in_memory.is_none()
+            && let Some(why) = self.file_failed.get()
+        {
+            st.in_memory = Some(match &self.options.fallback_dir {
+                Some(dir) => format!(
+                    "writing {} failed ({why}); the record is kept in memory (up to {}) and will be written to {} when it closes",
+                    self.path.display(),
+                    crate::space::human_bytes(self.options.max_memory_bytes as u64),
+                    dir.display()
+                ),
+                None => format!(
+                    "writing {} failed ({why}); the record is kept in memory (up to {}), but no fallback directory is set",
+                    self.path.display(),
+                    crate::space::human_bytes(self.options.max_memory_bytes as u64)
+                ),
+            });
+        }
         st.messages_durable = self.topics.iter().flatten().map(|t| t.durable).sum();
         st.durable_by_topic = self
             .topics
@@ -1416,16 +1549,52 @@ impl WriterState {
         mcap.finish()
             .map_err(mcap_err(&path, "summary and footer"))?;
         let buffered = mcap.into_inner().into_inner();
-        let file = buffered
+        let sink = buffered
             .into_inner()
             .map_err(|e| RecordError::io(&path, "flushing the record", e.into_error()))?;
-        file.sync_all()
-            .map_err(|e| RecordError::io(&path, "syncing the record", e))?;
-        let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
-        drop(file);
+        let Some(file) = self.file.take() else {
+            return Err(RecordError::Writer {
+                path,
+                detail: "the record's file is gone".into(),
+            });
+        };
+        // Give back the reservation: the file ends where its data end.
+        let released = crate::space::release(&file, sink.written);
         if let Some(mut s) = self.syncer.take() {
             s.stop();
         }
+        let mut finished = FinishedRecord {
+            path: self.final_path.clone(),
+            outcome,
+            messages: self.messages,
+            chunks: self.chunks_closed,
+            bytes: sink.written,
+            lost_messages: lost,
+            losses,
+            queues,
+            fallback: None,
+        };
+        if let Some(spill) = &sink.spill {
+            drop(file);
+            let why = self.file_failed.get().cloned().unwrap_or_default();
+            let to = self.write_fallback(sink.written, spill).map_err(|fallback| {
+                RecordError::Fallback {
+                    path: path.clone(),
+                    primary: why.clone(),
+                    fallback,
+                }
+            })?;
+            // The whole record is safe elsewhere: the cut copy only takes the full disk's room.
+            let _ = std::fs::remove_file(&path);
+            finished.bytes = sink.written + spill.len() as u64;
+            finished.path = to;
+            finished.fallback = Some(why);
+            return Ok(finished);
+        }
+        released.map_err(|e| RecordError::io(&path, "giving back the reserved space", e))?;
+        file.sync_all()
+            .map_err(|e| RecordError::io(&path, "syncing the record", e))?;
+        drop(file);
         if self.final_path.exists() {
             return Err(RecordError::Exists {
                 path: self.final_path.clone(),
@@ -1443,16 +1612,39 @@ impl WriterState {
                 let _ = d.sync_all();
             }
         }
-        Ok(FinishedRecord {
-            path: self.final_path.clone(),
-            outcome,
-            messages: self.messages,
-            chunks: self.chunks_closed,
-            bytes,
-            lost_messages: lost,
-            losses,
-            queues,
-        })
+        Ok(finished)
+    }
+
+    /// Writes the whole record (what the file took, then what memory kept) to the fallback
+    /// directory as `<test-id>.mcap`, synced. Returns where, or why it could not.
+    fn write_fallback(&self, written: u64, spill: &[u8]) -> std::result::Result<PathBuf, String> {
+        let dir = self
+            .options
+            .fallback_dir
+            .as_ref()
+            .ok_or_else(|| "no fallback directory is set".to_string())?;
+        let name = self
+            .final_path
+            .file_name()
+            .ok_or_else(|| "the record has no file name".to_string())?;
+        let to = dir.join(name);
+        let what = |action: &str, p: &Path, e: std::io::Error| format!("{}: {action}: {e}", p.display());
+        std::fs::create_dir_all(dir).map_err(|e| what("creating the directory", dir, e))?;
+        let mut head = std::fs::read(&self.path).map_err(|e| what("reading", &self.path, e))?;
+        head.truncate(written as usize);
+        let mut out = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&to)
+            .map_err(|e| what("creating", &to, e))?;
+        out.write_all(&head)
+            .and_then(|()| out.write_all(spill))
+            .and_then(|()| out.sync_all())
+            .map_err(|e| what("writing", &to, e))?;
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(to)
     }
 }
 
