@@ -14,6 +14,8 @@
 //!             stroke_margin, carriage_mass, payload_mass, max_thrust,
 //!             braking_decel, coast, post_hold
 //! [[channel]] see crate::channel
+//! [record]    fallback_dir (absolute or `~/...`): where a record goes whole when
+//!             writing it to its own directory fails (default: the user's state directory)
 //! [mock]      the mock rig's own section (crate::mock)
 //! ```
 //!
@@ -140,6 +142,14 @@ pub struct SledConfig {
     pub post_hold_s: f64,
 }
 
+/// The `[record]` section.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RecordSection {
+    /// Where a record is written whole when writing it to its own directory fails, as
+    /// written (absolute, or `~/...` for the user's home); `None`: the user's state directory.
+    pub fallback_dir: Option<String>,
+}
+
 /// A rig file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigConfig {
@@ -159,6 +169,8 @@ pub struct RigConfig {
     pub channels: Vec<ChannelConfig>,
     /// The mock rig's section, when present.
     pub mock: Option<MockSection>,
+    /// Recording settings.
+    pub record: RecordSection,
 }
 
 impl RigConfig {
@@ -279,6 +291,29 @@ fn parse_can(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<CanConfig> {
         bitrate_bps: bitrate?.value,
         data_bitrate_bps: data.map(|d| d.value),
     })
+}
+
+fn parse_record(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> RecordSection {
+    let Some(mut t) = t else {
+        return RecordSection::default();
+    };
+    let dir = t.opt_string(ctx, "fallback_dir");
+    if let Some(d) = &dir {
+        let v = d.value.as_str();
+        if !(v.starts_with('/') || v.starts_with("~/")) {
+            ctx.error(
+                &d.span,
+                &t.field("fallback_dir"),
+                format!(
+                    "`{v}` is not an absolute path: write it from `/` (or `~/` for your home), so it does not depend on where sledctl is started"
+                ),
+            );
+        }
+    }
+    t.finish(ctx);
+    RecordSection {
+        fallback_dir: dir.map(|d| d.value),
+    }
 }
 
 fn parse_control(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> Option<ControlConfig> {
@@ -615,6 +650,8 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
     let mock = root
         .opt_table(ctx, "mock")
         .and_then(|t| mock::parse(t, ctx, &node_kinds, &channels));
+    let record_table = root.opt_table(ctx, "record");
+    let record = parse_record(record_table, ctx);
     root.finish(ctx);
     if !node_ok || !channels_ok {
         return None;
@@ -628,5 +665,6 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         sled: sled?,
         channels,
         mock: if ctx.has_errors() { None } else { mock },
+        record,
     })
 }

@@ -24,6 +24,7 @@ pub mod lockstep;
 pub mod msg;
 pub mod plan;
 pub mod preshot;
+pub mod room;
 pub mod rt;
 pub mod runner;
 pub mod rx;

@@ -46,8 +46,8 @@ use sled_protocol::msg::{
     SledState, SledStatus, StateRequestKind,
 };
 use sled_record::{
-    Backpressure, Level, Outcome as RecordOutcome, Peak, Producer, RecordOptions, RecordSpec,
-    RecordSummary, Recorder, Signal, SignalKind, shot,
+    Backpressure, Level, Outcome as RecordOutcome, Peak, Producer, RecordSpec, RecordSummary,
+    Recorder, Signal, SignalKind, shot,
 };
 
 use crate::acceptance::{self, Verdict};
@@ -429,7 +429,9 @@ impl<'p> Shot<'p> {
             limiter_text(plan)
         );
         spec.software = opts.software.clone();
-        let mut rec = Recorder::create(&opts.out_dir, &spec, RecordOptions::default())?;
+        // Refused here, before arming, when the directory has not the room for the record.
+        let record_options = crate::room::record_options(plan, opts)?;
+        let mut rec = Recorder::create(&opts.out_dir, &spec, record_options)?;
         let bus = rec.add_can_bus(&bus_topic(&iface))?;
         let sled_group = rec.add_group(
             SignalKind::Measured,
@@ -1620,6 +1622,12 @@ impl<'p> Shot<'p> {
                 Outcome::Declined => RecordOutcome::aborted("declined"),
             };
             let finished = rec.finish(outcome)?;
+            if let Some(why) = &finished.fallback {
+                result.warnings.push(format!(
+                    "writing the record to its directory failed ({why}); the whole record was written to {} instead",
+                    finished.path.display()
+                ));
+            }
             result.record = Some(finished.path);
         }
         obs.post_step(5, "done");

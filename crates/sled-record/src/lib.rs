@@ -29,8 +29,8 @@ pub mod writer;
 pub use error::{RecordError, Result};
 pub use queue::{Backpressure, CanBus, Producer, PushError, SignalGroup};
 pub use reader::{
-    Attachment, Ending, EventRecord, FileState, FrameRecord, Integrity, Listing, Loss, Record, Series,
-    SignalInfo, StateRecord, TopicInfo, list_dir, peek,
+    Attachment, Ending, EventRecord, FileState, FrameRecord, Integrity, Listing, Loss, Record,
+    Series, SignalInfo, StateRecord, TopicInfo, list_dir, peek,
 };
 pub use types::{
     CanFrame, EVENT_TEXT_BYTES, FrameFlags, Level, LoopTiming, MAX_CAN_DATA, MAX_GROUP_WIDTH,

@@ -463,8 +463,8 @@ impl SummaryMap {
         if !buf.ends_with(MAGIC) || buf[footer_at] != op::FOOTER {
             return None;
         }
-        let McapRecord::Footer(footer) = parse(op::FOOTER, &buf[footer_at + 9..footer_at + 29])
-            .ok()?
+        let McapRecord::Footer(footer) =
+            parse(op::FOOTER, &buf[footer_at + 9..footer_at + 29]).ok()?
         else {
             return None;
         };
@@ -477,7 +477,8 @@ impl SummaryMap {
         let mut pos = summary_start;
         let frames_chunk = |at: u64, len: u64| {
             usize::try_from(at).ok().filter(|&at| {
-                header_fits(buf, at).is_some_and(|end| buf[at] == op::CHUNK && (end - at) as u64 == len)
+                header_fits(buf, at)
+                    .is_some_and(|end| buf[at] == op::CHUNK && (end - at) as u64 == len)
             })
         };
         while pos < section.len() {
@@ -686,7 +687,9 @@ impl Record {
             };
             if lost_framing {
                 if let Some(next) = resync(&bytes, at, map.as_ref()) {
-                    if bytes[at] == op::CHUNK || map.as_ref().is_some_and(|m| m.chunk_starts.contains(&at)) {
+                    if bytes[at] == op::CHUNK
+                        || map.as_ref().is_some_and(|m| m.chunk_starts.contains(&at))
+                    {
                         damaged += 1;
                         settle(&mut pending, &mut damaged_unindexed);
                         pending = Some(false);
@@ -1049,9 +1052,9 @@ impl Record {
                     .into(),
             );
         }
-        let total_chunks = map
-            .as_ref()
-            .map_or(chunk_locs.len() + damaged, |m| m.chunks.max(chunk_locs.len()));
+        let total_chunks = map.as_ref().map_or(chunk_locs.len() + damaged, |m| {
+            m.chunks.max(chunk_locs.len())
+        });
         let damaged_chunks = damaged.max(total_chunks - chunk_locs.len());
         let lost_messages_estimate = match map.as_ref().and_then(|m| m.messages) {
             Some(written) => written.saturating_sub(total),

@@ -48,16 +48,21 @@ pub struct SizeModel {
     pub other_bytes: f64,
     /// Compressed size / uncompressed size of the chunks.
     pub compressed_fraction: f64,
+    /// Bytes of each message's entry in the message indexes after its chunk (uncompressed:
+    /// a log time and an offset).
+    pub index_bytes: f64,
 }
 
 impl SizeModel {
-    /// Measured on `sledctl demo`'s record with zstd level 1 (docs/performance.md).
+    /// Measured on a `sledctl demo` record (4.4 s, 82 788 messages, 4.59 MB) with zstd
+    /// level 1; how, in docs/performance.md ("Record size").
     pub const MEASURED: SizeModel = SizeModel {
-        row_bytes: 70.0,
-        value_bytes: 28.0,
-        frame_bytes: 190.0,
-        other_bytes: 160.0,
-        compressed_fraction: 0.25,
+        row_bytes: 60.0,
+        value_bytes: 38.0,
+        frame_bytes: 310.0,
+        other_bytes: 150.0,
+        compressed_fraction: 0.19,
+        index_bytes: 16.0,
     };
 
     /// The record's size in bytes: the messages compressed, plus what is written once, plus
@@ -72,9 +77,13 @@ impl SizeModel {
         let raw_per_s = rows_per_s
             + load.can_frames_per_s * self.frame_bytes
             + load.other_per_s * self.other_bytes;
+        let messages_per_s = load.groups.iter().map(|(rate_hz, _)| rate_hz).sum::<f64>()
+            + load.can_frames_per_s
+            + load.other_per_s;
         let chunks = (duration_s / 0.25).ceil();
         let summary = 64.0 * 1024.0 + chunks * 1024.0;
-        (raw_per_s * duration_s * self.compressed_fraction + summary) as u64 + load.fixed_bytes
+        let per_s = raw_per_s * self.compressed_fraction + messages_per_s * self.index_bytes;
+        (per_s * duration_s + summary) as u64 + load.fixed_bytes
     }
 }
 
@@ -126,7 +135,8 @@ pub fn free_bytes(dir: &Path) -> Result<u64> {
         .find(|p| p.is_dir())
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    statvfs_available(&existing).map_err(|e| RecordError::io(&existing, "reading its free space", e))
+    statvfs_available(&existing)
+        .map_err(|e| RecordError::io(&existing, "reading its free space", e))
 }
 
 #[cfg(unix)]
@@ -237,6 +247,33 @@ mod tests {
         });
         assert!(longer > base && wider > base, "{base} {longer} {wider}");
         assert!(base > 50_000);
+    }
+
+    /// The calibration: the load of the demo record the constants were measured on (its
+    /// topics' message rates and widths over its 4.417 s) gives its size within 10 %.
+    #[test]
+    fn the_demo_records_load_gives_its_measured_size() {
+        let d = 4.417;
+        let rows = [
+            (36638.0, 3),
+            (18320.0, 4),
+            (4414.0, 2),
+            (1259.0, 3),
+            (1090.0, 1),
+            (4209.0, 3),
+            (805.0, 9),
+            (306.0, 9),
+        ];
+        let load = RecordLoad {
+            groups: rows.iter().map(|(n, k)| (n / d, *k)).collect(),
+            can_frames_per_s: 15728.0 / d,
+            other_per_s: 19.0 / d,
+            duration_s: d,
+            fixed_bytes: 51_183,
+        };
+        let measured = 4_590_695.0;
+        let est = SizeModel::MEASURED.estimate_bytes(&load) as f64;
+        assert!((est / measured - 1.0).abs() < 0.10, "{est} vs {measured}");
     }
 
     #[test]

@@ -1577,13 +1577,13 @@ impl WriterState {
         if let Some(spill) = &sink.spill {
             drop(file);
             let why = self.file_failed.get().cloned().unwrap_or_default();
-            let to = self.write_fallback(sink.written, spill).map_err(|fallback| {
-                RecordError::Fallback {
+            let to = self
+                .write_fallback(sink.written, spill)
+                .map_err(|fallback| RecordError::Fallback {
                     path: path.clone(),
                     primary: why.clone(),
                     fallback,
-                }
-            })?;
+                })?;
             // The whole record is safe elsewhere: the cut copy only takes the full disk's room.
             let _ = std::fs::remove_file(&path);
             finished.bytes = sink.written + spill.len() as u64;
@@ -1628,7 +1628,8 @@ impl WriterState {
             .file_name()
             .ok_or_else(|| "the record has no file name".to_string())?;
         let to = dir.join(name);
-        let what = |action: &str, p: &Path, e: std::io::Error| format!("{}: {action}: {e}", p.display());
+        let what =
+            |action: &str, p: &Path, e: std::io::Error| format!("{}: {action}: {e}", p.display());
         std::fs::create_dir_all(dir).map_err(|e| what("creating the directory", dir, e))?;
         let mut head = std::fs::read(&self.path).map_err(|e| what("reading", &self.path, e))?;
         head.truncate(written as usize);

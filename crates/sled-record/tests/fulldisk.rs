@@ -66,13 +66,20 @@ fn record(
     let bus = rec.add_can_bus("can0").unwrap();
     rec.attach("rig.toml", "text/plain", b"x = 1\n".repeat(100))
         .unwrap();
-    let mut p = rec.producer_with("daq", 1 << 15, Backpressure::Wait).unwrap();
+    let mut p = rec
+        .producer_with("daq", 1 << 15, Backpressure::Wait)
+        .unwrap();
     for k in 0..ROWS {
         let t = ORIGIN_NS + k * 1_000_000;
         let x = k as f64 * 1e-3;
-        p.push_row(g, t, &[x.sin(), x.cos(), 1000.0 * x, x * x]).unwrap();
-        p.push_frame(bus, t, &CanFrame::new(0x123, FrameFlags::FD, &[k as u8; 16], t))
+        p.push_row(g, t, &[x.sin(), x.cos(), 1000.0 * x, x * x])
             .unwrap();
+        p.push_frame(
+            bus,
+            t,
+            &CanFrame::new(0x123, FrameFlags::FD, &[k as u8; 16], t),
+        )
+        .unwrap();
     }
     rec.flush().unwrap();
     let status = rec.status();
@@ -93,9 +100,14 @@ fn a_disk_that_fills_mid_shot_loses_nothing_the_record_goes_to_the_fallback() {
         ..fast_options()
     };
     let (status, finished) = record(dir.path(), options, Some(60_000));
-    let why = status.in_memory.expect("the status says the record is in memory");
+    let why = status
+        .in_memory
+        .expect("the status says the record is in memory");
     assert!(why.contains("No space left on device"), "{why}");
-    assert!(why.contains(&fallback.path().join("state").display().to_string()), "{why}");
+    assert!(
+        why.contains(&fallback.path().join("state").display().to_string()),
+        "{why}"
+    );
     assert!(status.failed.is_none(), "{:?}", status.failed);
     let finished = finished.unwrap();
     assert_eq!(
@@ -107,7 +119,12 @@ fn a_disk_that_fills_mid_shot_loses_nothing_the_record_goes_to_the_fallback() {
     assert!(!dir.path().join("full.mcap.partial").exists());
     assert!(!dir.path().join("full.mcap").exists());
     let r = Record::open(&finished.path).unwrap();
-    assert_eq!(r.integrity().state, FileState::Complete, "{}", r.integrity().describe());
+    assert_eq!(
+        r.integrity().state,
+        FileState::Complete,
+        "{}",
+        r.integrity().describe()
+    );
     assert_eq!(r.integrity().messages, pushed());
     assert_eq!(r.ending(), &Ending::Completed);
     assert_eq!(r.attachments().len(), 1);
@@ -119,7 +136,10 @@ fn without_a_fallback_directory_the_failure_names_both_and_the_partial_file_stay
     let dir = tempfile::tempdir().unwrap();
     let (status, finished) = record(dir.path(), fast_options(), Some(60_000));
     assert!(
-        status.in_memory.unwrap().contains("no fallback directory is set"),
+        status
+            .in_memory
+            .unwrap()
+            .contains("no fallback directory is set"),
     );
     let e = finished.unwrap_err();
     let text = e.to_string();
@@ -202,7 +222,10 @@ fn on_a_real_small_filesystem_room_is_checked_reserved_and_a_full_disk_falls_bac
     let e = space::check_room(&fs.0.join("shots"), 1_000_000).unwrap_err();
     let text = e.to_string();
     assert!(text.contains("not enough free space"), "{text}");
-    assert!(text.contains("2.1 MB free") || text.contains("2.0 MB free"), "{text}");
+    assert!(
+        text.contains("2.1 MB free") || text.contains("2.0 MB free"),
+        "{text}"
+    );
     assert!(text.contains("3.0 MB needed"), "{text}");
     assert!(space::check_room(&fs.0, 500_000).is_ok());
     // A reservation beyond the file system is refused when the record is created.

@@ -73,7 +73,8 @@ fn shot_like(dir: &Path) -> PathBuf {
             .unwrap();
         p.push_row(dummy, t, &[x.cos(), -x.cos(), x.sin(), 2.0 * x.sin()])
             .unwrap();
-        p.push_row(target, t, &[x.sin() * 20.0, 50.0, 22.0]).unwrap();
+        p.push_row(target, t, &[x.sin() * 20.0, 50.0, 22.0])
+            .unwrap();
         for half in 0..2u64 {
             p.push_frame(
                 bus,
@@ -164,7 +165,11 @@ fn assert_salvaged(r: &Record, what: &str) {
         "{what}: {}",
         i.describe()
     );
-    assert!(i.describe().starts_with("damaged: "), "{what}: {}", i.describe());
+    assert!(
+        i.describe().starts_with("damaged: "),
+        "{what}: {}",
+        i.describe()
+    );
     assert_eq!(r.ending(), &Ending::Completed, "{what}");
 }
 
@@ -183,13 +188,17 @@ fn a_damaged_attachment_costs_only_itself() {
     assert_eq!(r.attachments().len(), 2);
     assert!(r.attachment("rig.toml").is_none());
     assert!(
-        r.integrity()
-            .describe()
-            .starts_with("damaged: 0 of"),
+        r.integrity().describe().starts_with("damaged: 0 of"),
         "{}",
         r.integrity().describe()
     );
-    assert!(r.integrity().problem.as_ref().unwrap().contains("an attachment"));
+    assert!(
+        r.integrity()
+            .problem
+            .as_ref()
+            .unwrap()
+            .contains("an attachment")
+    );
 }
 
 #[test]
@@ -278,7 +287,12 @@ fn without_a_summary_a_damaged_length_is_resynchronised_by_scanning() {
     assert!(i.messages * 100 >= total * 95, "{}", i.describe());
     assert_eq!(i.damaged_chunks, 1, "{}", i.describe());
     // Estimated from the damaged chunk's message indexes, which follow it intact.
-    assert_eq!(i.messages + i.lost_messages_estimate, *total, "{}", i.describe());
+    assert_eq!(
+        i.messages + i.lost_messages_estimate,
+        *total,
+        "{}",
+        i.describe()
+    );
 
     // A file cut short (no summary, no footer) with a damaged length in its middle: truncated,
     // and everything around the damage is read.
@@ -292,7 +306,11 @@ fn without_a_summary_a_damaged_length_is_resynchronised_by_scanning() {
     assert_eq!(r.ending(), &Ending::Truncated);
     assert_eq!(i.damaged_chunks, 1, "{}", i.describe());
     assert!(i.messages * 100 >= total * 90, "{}", i.describe());
-    assert!(i.describe().contains("1 damaged chunks skipped"), "{}", i.describe());
+    assert!(
+        i.describe().contains("1 damaged chunks skipped"),
+        "{}",
+        i.describe()
+    );
 }
 
 #[test]
@@ -301,10 +319,22 @@ fn a_damaged_footer_or_summary_costs_no_message() {
     let (footer, _) = of(bytes, FOOTER)[0];
     let (ci, _) = of(bytes, CHUNK_INDEX)[3];
     let cases: [(&str, Box<dyn Fn(&mut Vec<u8>)>); 4] = [
-        ("the footer's summary offset", Box::new(move |b| flip(b, footer + 9, 4))),
-        ("the footer's opcode and length", Box::new(move |b| flip(b, footer, 9))),
-        ("a chunk index's length", Box::new(move |b| flip(b, ci + 1, 8))),
-        ("a chunk index's body", Box::new(move |b| flip(b, ci + 9 + 16, 8))),
+        (
+            "the footer's summary offset",
+            Box::new(move |b| flip(b, footer + 9, 4)),
+        ),
+        (
+            "the footer's opcode and length",
+            Box::new(move |b| flip(b, footer, 9)),
+        ),
+        (
+            "a chunk index's length",
+            Box::new(move |b| flip(b, ci + 1, 8)),
+        ),
+        (
+            "a chunk index's body",
+            Box::new(move |b| flip(b, ci + 9 + 16, 8)),
+        ),
     ];
     for (what, damage) in cases {
         let mut b = bytes.clone();
@@ -341,7 +371,14 @@ fn a_pristine_shot_is_complete_and_python_agrees() {
     let r = Record::open(&path).unwrap();
     let i = r.integrity();
     assert_eq!(i.state, FileState::Complete);
-    assert_eq!((i.damaged_chunks, i.damaged_records, i.lost_messages_estimate), (0, 0, 0));
+    assert_eq!(
+        (
+            i.damaged_chunks,
+            i.damaged_records,
+            i.lost_messages_estimate
+        ),
+        (0, 0, 0)
+    );
     assert_eq!(i.total_chunks, i.chunks);
     assert!(i.describe().starts_with("complete: "));
     assert_python_agrees(&[&path]);

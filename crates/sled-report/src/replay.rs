@@ -5,7 +5,7 @@
 //! variable.
 
 use serde::Serialize;
-use sled_record::{Ending, SignalKind};
+use sled_record::SignalKind;
 
 use crate::analysis::{ChannelReport, Report, ReportOptions, Simulations, analyze_with};
 use crate::error::Result;
