@@ -18,12 +18,14 @@ use crate::runner::RunOptions;
 /// Sample sets a DAQ frame carries at least (the DBC packs 5 to 7): frames per second are at
 /// most the sample rate over this.
 const MIN_SETS_PER_FRAME: f64 = 5.0;
-/// Seconds recorded besides the pulse: connecting, pre-shot checks, confirmation.
-const MARGIN_S: f64 = 10.0;
+/// Seconds recorded besides the countdown, the pre-shot checks, the pulse and the post-shot
+/// time: connecting, uploading, confirming. A shot that runs longer (an operator slow to
+/// confirm) outgrows the reservation, not the free space: three times the estimate is there.
+const MARGIN_S: f64 = 5.0;
 
 /// What the shot records per second and for how long, pure: every channel at its node's
 /// sample rate, the command, setpoint, loop timing and lockstep groups at the control rate,
-/// every CAN frame, for the countdown, the arm window, the pulse and the post-shot time.
+/// every CAN frame, for the pre-shot checks, the countdown, the pulse and the post-shot time.
 pub fn record_load(plan: &Plan, opts: &RunOptions) -> RecordLoad {
     let rig = &plan.req.rig;
     let control_hz = rig.control.rate_hz;
@@ -57,8 +59,9 @@ pub fn record_load(plan: &Plan, opts: &RunOptions) -> RecordLoad {
         groups,
         can_frames_per_s: frames_per_s,
         other_per_s: 20.0,
-        duration_s: opts.countdown_s
-            + f64::from(plan.arm_window_s)
+        duration_s: opts.preshot_settle_s
+            + opts.preshot_window_s
+            + opts.countdown_s
             + pulse_s
             + opts.post_shot_s
             + MARGIN_S,
