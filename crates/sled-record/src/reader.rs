@@ -685,24 +685,22 @@ impl Record {
                 Step::Record(_, c, _) => !first_record && !known_opcode(*c) && *c < 0x80,
                 Step::End => false,
             };
-            if lost_framing {
-                if let Some(next) = resync(&bytes, at, map.as_ref()) {
-                    if bytes[at] == op::CHUNK
-                        || map.as_ref().is_some_and(|m| m.chunk_starts.contains(&at))
-                    {
-                        damaged += 1;
-                        settle(&mut pending, &mut damaged_unindexed);
-                        pending = Some(false);
-                    } else {
-                        damaged_records += 1;
-                    }
-                    problems.push(format!(
+            if lost_framing && let Some(next) = resync(&bytes, at, map.as_ref()) {
+                if bytes[at] == op::CHUNK
+                    || map.as_ref().is_some_and(|m| m.chunk_starts.contains(&at))
+                {
+                    damaged += 1;
+                    settle(&mut pending, &mut damaged_unindexed);
+                    pending = Some(false);
+                } else {
+                    damaged_records += 1;
+                }
+                problems.push(format!(
                         "the record at byte {at} has a damaged length or type; {} bytes skipped, reading resumed at byte {next}",
                         next - at
                     ));
-                    walker.pos = next;
-                    continue;
-                }
+                walker.pos = next;
+                continue;
             }
             let (offset, opcode, body) = match step {
                 Step::Record(o, c, b) => (o, c, b),

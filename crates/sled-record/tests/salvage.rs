@@ -318,7 +318,8 @@ fn a_damaged_footer_or_summary_costs_no_message() {
     let (bytes, total, chunks) = pristine();
     let (footer, _) = of(bytes, FOOTER)[0];
     let (ci, _) = of(bytes, CHUNK_INDEX)[3];
-    let cases: [(&str, Box<dyn Fn(&mut Vec<u8>)>); 4] = [
+    type Damage = Box<dyn Fn(&mut Vec<u8>)>;
+    let cases: [(&str, Damage); 4] = [
         (
             "the footer's summary offset",
             Box::new(move |b| flip(b, footer + 9, 4)),
