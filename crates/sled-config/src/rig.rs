@@ -24,6 +24,8 @@
 //!             a relative path is relative to the rig file); or key =
 //!             "test": the public test key, on a `vbus:` interface only
 //!             (also the default there). See crate::key.
+//! [record]    fallback_dir (absolute or `~/...`): where a record goes whole when
+//!             writing it to its own directory fails (default: the user's state directory)
 //! [mock]      the mock rig's own section (crate::mock)
 //! ```
 //!
@@ -212,6 +214,14 @@ pub enum KeySource {
     File(std::path::PathBuf),
 }
 
+/// The `[record]` section.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RecordSection {
+    /// Where a record is written whole when writing it to its own directory fails, as
+    /// written (absolute, or `~/...` for the user's home); `None`: the user's state directory.
+    pub fallback_dir: Option<String>,
+}
+
 /// A rig file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigConfig {
@@ -235,6 +245,8 @@ pub struct RigConfig {
     pub mock: Option<MockSection>,
     /// The rig key's source (`[security]`).
     pub key: KeySource,
+    /// Recording settings.
+    pub record: RecordSection,
 }
 
 impl RigConfig {
@@ -355,6 +367,29 @@ fn parse_can(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<CanConfig> {
         bitrate_bps: bitrate?.value,
         data_bitrate_bps: data.map(|d| d.value),
     })
+}
+
+fn parse_record(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> RecordSection {
+    let Some(mut t) = t else {
+        return RecordSection::default();
+    };
+    let dir = t.opt_string(ctx, "fallback_dir");
+    if let Some(d) = &dir {
+        let v = d.value.as_str();
+        if !(v.starts_with('/') || v.starts_with("~/")) {
+            ctx.error(
+                &d.span,
+                &t.field("fallback_dir"),
+                format!(
+                    "`{v}` is not an absolute path: write it from `/` (or `~/` for your home), so it does not depend on where sledctl is started"
+                ),
+            );
+        }
+    }
+    t.finish(ctx);
+    RecordSection {
+        fallback_dir: dir.map(|d| d.value),
+    }
 }
 
 fn parse_control(t: Option<Table<'_, '_>>, ctx: &mut Ctx<'_>) -> Option<ControlConfig> {
@@ -811,6 +846,8 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         .map(|c| matches!(c.transport, Transport::VirtualBus { .. }));
     let root_span = root.span();
     let key = parse_security(root.opt_table(ctx, "security"), ctx, vbus, root_span);
+    let record_table = root.opt_table(ctx, "record");
+    let record = parse_record(record_table, ctx);
     root.finish(ctx);
     if !node_ok || !channels_ok {
         return None;
@@ -826,5 +863,6 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         acceptance: acceptance?,
         mock: if ctx.has_errors() { None } else { mock },
         key: key?,
+        record,
     })
 }

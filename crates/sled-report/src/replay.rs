@@ -5,7 +5,7 @@
 //! variable.
 
 use serde::Serialize;
-use sled_record::{Ending, SignalKind};
+use sled_record::SignalKind;
 
 use crate::analysis::{ChannelReport, Report, ReportOptions, Simulations, analyze_with};
 use crate::error::Result;
@@ -87,9 +87,10 @@ pub fn replay(
 ) -> Result<(ReplayReport, Report)> {
     let resim: Resim = resimulate(shot, setup)?;
     let mut notes = Vec::new();
-    if shot.ending == Ending::Truncated {
+    if !shot.integrity.is_whole() {
         notes.push(format!(
-            "the record is truncated ({}); the replay runs on the {} samples of {} that were recovered, to {:.4} s",
+            "the record is {} ({}); the replay runs on the {} samples of {} that were recovered, to {:.4} s",
+            shot.integrity.state.word(),
             shot.integrity.describe(),
             resim.samples,
             resim.input,
