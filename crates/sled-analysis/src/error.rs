@@ -101,6 +101,14 @@ pub enum AnalysisError {
     #[error("{what}: the reference curve is zero everywhere")]
     ZeroReference { what: &'static str },
 
+    /// A `time_s,value` table that is not one uniformly sampled channel
+    /// ([`crate::channel_csv`]); `line` is 1-based when one line is at fault.
+    #[error("{}{problem}", line.map(|l| format!("line {l}: ")).unwrap_or_default())]
+    ChannelCsv {
+        line: Option<usize>,
+        problem: String,
+    },
+
     /// A parameter outside its meaningful range.
     #[error("invalid parameter {name}: {problem}")]
     InvalidParameter { name: &'static str, problem: String },

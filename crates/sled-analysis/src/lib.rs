@@ -5,6 +5,8 @@
 //! * [`cfc`] — SAE J211-1 / ISO 6487 channel frequency class filters
 //!   ([`filter_cfc`]), their frequency response and the standard's
 //!   corridor ([`corridor`]).
+//! * [`channel_csv`] — one channel as a `time_s,value` CSV table (what
+//!   `sledctl filter` reads) and its sample rate.
 //! * [`curve`] — time zero, resampling onto a common time base, peaks.
 //! * [`iso18571`] — the ISO/TS 18571 corridor, phase, magnitude and slope
 //!   ratings and their total.
@@ -19,6 +21,7 @@
 
 pub mod acceptance;
 pub mod cfc;
+pub mod channel_csv;
 pub mod compare;
 pub mod corridor;
 pub mod curve;

@@ -12,18 +12,21 @@
 //! `time [s]`). Blank lines and lines starting with `#` are
 //! skipped. The time column is copied as written; values are written in
 //! full precision. Warnings (a sample rate low for the class, a shortened
-//! padding, uneven steps) go to standard error.
+//! padding, uneven steps) go to standard error. The table is read by
+//! `sled_analysis::channel_csv` (in a library, where the fuzz target
+//! `filter_csv` reaches it); this module adds the file's name and writes.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::{Context, anyhow, bail};
 use serde::Serialize;
 use sled_analysis::cfc::{
     Cfc, Convention, EndTreatment, Extension, FilterOptions, Filtered, PadLength, StartUp,
     filter_cfc,
 };
+use sled_analysis::channel_csv::{self, ChannelCsv};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -100,144 +103,6 @@ enum ConventionArg {
     Iso6487,
 }
 
-/// A parsed channel: the time column as written, the times and the values.
-#[derive(Debug, Clone, PartialEq)]
-struct Channel {
-    header: Option<String>,
-    /// The value column's unit from the header (`value [lbf]`).
-    unit: Option<String>,
-    time_text: Vec<String>,
-    time_s: Vec<f64>,
-    values: Vec<f64>,
-    /// 1-based line numbers of the data rows, for messages.
-    lines: Vec<usize>,
-}
-
-/// Steps further than this from their mean (as a fraction) are refused.
-const STEP_ERROR: f64 = 0.01;
-/// Steps further than this from their mean are reported.
-const STEP_WARNING: f64 = 1e-4;
-
-fn parse_csv(text: &str, name: &str) -> anyhow::Result<Channel> {
-    let mut channel = Channel {
-        header: None,
-        unit: None,
-        time_text: Vec::new(),
-        time_s: Vec::new(),
-        values: Vec::new(),
-        lines: Vec::new(),
-    };
-    let mut first = true;
-    for (i, raw) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = raw.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != 2 {
-            bail!(
-                "{name} line {line_no}: expected 2 columns (time_s,value), found {}",
-                fields.len()
-            );
-        }
-        let numbers = (fields[0].parse::<f64>(), fields[1].parse::<f64>());
-        if first {
-            first = false;
-            if numbers.0.is_err() || numbers.1.is_err() {
-                let time = fields[0].to_ascii_lowercase();
-                if ["ms", "us", "µs", "min"].iter().any(|u| {
-                    time.ends_with(&format!("_{u}"))
-                        || time.contains(&format!("[{u}]"))
-                        || time.contains(&format!("({u})"))
-                }) {
-                    bail!(
-                        "{name} line {line_no}: the time column must be in seconds (time_s), its header says '{}'",
-                        fields[0]
-                    );
-                }
-                channel.header = Some(line.to_string());
-                channel.unit = header_unit(fields[1]);
-                continue;
-            }
-        }
-        let time = numbers.0.ok().filter(|t| t.is_finite()).with_context(|| {
-            format!(
-                "{name} line {line_no}: time '{}' is not a number",
-                fields[0]
-            )
-        })?;
-        let value = numbers.1.ok().filter(|v| v.is_finite()).with_context(|| {
-            format!(
-                "{name} line {line_no}: value '{}' is not a finite number",
-                fields[1]
-            )
-        })?;
-        if let (Some(&prev), Some(&prev_line)) = (channel.time_s.last(), channel.lines.last())
-            && time <= prev
-        {
-            bail!(
-                "{name} line {line_no}: time {time} s does not follow {prev} s on line {prev_line}"
-            );
-        }
-        channel.time_text.push(fields[0].to_string());
-        channel.time_s.push(time);
-        channel.values.push(value);
-        channel.lines.push(line_no);
-    }
-    if channel.values.len() < 3 {
-        bail!(
-            "{name}: needs at least 3 samples, found {}",
-            channel.values.len()
-        );
-    }
-    Ok(channel)
-}
-
-/// The unit in a column header: `value [lbf]`, `force (kN)`; `None` without one.
-fn header_unit(column: &str) -> Option<String> {
-    let c = column.trim();
-    let (open, close) = match c.chars().last()? {
-        ']' => ('[', ']'),
-        ')' => ('(', ')'),
-        _ => return None,
-    };
-    let start = c.rfind(open)?;
-    let unit = c[start + open.len_utf8()..c.len() - close.len_utf8()].trim();
-    (!unit.is_empty()).then(|| unit.to_string())
-}
-
-/// The sample rate from the time column, refusing uneven sampling; returns
-/// a warning for small jitter.
-fn sample_rate(channel: &Channel, name: &str) -> anyhow::Result<(f64, Option<String>)> {
-    let t = &channel.time_s;
-    let n = t.len();
-    let mean_step = (t[n - 1] - t[0]) / (n - 1) as f64;
-    let (worst, at) = (1..n)
-        .map(|i| (((t[i] - t[i - 1]) - mean_step).abs() / mean_step, i))
-        .fold(
-            (0.0f64, 1usize),
-            |best, x| if x.0 > best.0 { x } else { best },
-        );
-    let step = t[at] - t[at - 1];
-    if worst > STEP_ERROR {
-        bail!(
-            "{name} is not uniformly sampled: the step to line {} is {step} s against a mean step of {mean_step} s \
-             ({:.1} % off); resample it onto a uniform time base first",
-            channel.lines[at],
-            worst * 100.0
-        );
-    }
-    let warning = (worst > STEP_WARNING).then(|| {
-        format!(
-            "{name}: time steps vary by up to {:.3} % of the mean step {mean_step} s (line {}); filtered as uniform",
-            worst * 100.0,
-            channel.lines[at]
-        )
-    });
-    Ok((1.0 / mean_step, warning))
-}
-
 /// `10 ms`, `0.01 s`, `100 samples`.
 fn parse_pad_length(text: &str) -> anyhow::Result<PadLength> {
     let t = text.trim();
@@ -305,7 +170,7 @@ fn options(args: &Args) -> anyhow::Result<FilterOptions> {
     })
 }
 
-fn render_csv(channel: &Channel, values: &[f64]) -> String {
+fn render_csv(channel: &ChannelCsv, values: &[f64]) -> String {
     let mut out = String::with_capacity(channel.values.len() * 32);
     if let Some(h) = &channel.header {
         out.push_str(h);
@@ -347,11 +212,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let options = options(&args)?;
     let text =
         std::fs::read_to_string(&args.input).with_context(|| format!("cannot read {name}"))?;
-    let channel = parse_csv(&text, &name)?;
-    let (rate_hz, jitter) = sample_rate(&channel, &name)?;
+    // The library's messages read after the file's name: "in.csv line 3: …".
+    let channel = channel_csv::parse(&text).map_err(|e| anyhow!("{name} {e}"))?;
+    let (rate_hz, jitter) = channel
+        .sample_rate_hz()
+        .map_err(|e| anyhow!("{name} {e}"))?;
     let filtered: Filtered = filter_cfc(&channel.values, rate_hz, cfc, &options)
         .with_context(|| format!("cannot filter {name} with {cfc}"))?;
-    let mut warnings: Vec<String> = jitter.into_iter().collect();
+    let mut warnings: Vec<String> = jitter.into_iter().map(|w| format!("{name}: {w}")).collect();
     warnings.extend(filtered.warnings.iter().map(ToString::to_string));
     for w in &warnings {
         eprintln!("warning: {w}");
@@ -402,18 +270,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn header_comments_and_blank_lines() {
-        let c = parse_csv(
-            "# a comment\ntime_s,accel_g\n\n0.0000,1\n0.0001, 2\n0.0002,3.5\n",
-            "x.csv",
-        )
-        .unwrap();
-        assert_eq!(c.header.as_deref(), Some("time_s,accel_g"));
-        assert_eq!(c.time_text, vec!["0.0000", "0.0001", "0.0002"]);
-        assert_eq!(c.values, vec![1.0, 2.0, 3.5]);
-        assert_eq!(c.lines, vec![4, 5, 6]);
-        let no_header = parse_csv("0,1\n1,2\n2,3\n", "x.csv").unwrap();
-        assert_eq!(no_header.header, None);
+    fn output_repeats_the_header_and_time_column() {
+        let c =
+            channel_csv::parse("# a comment\ntime_s,accel_g\n\n0.0000,1\n0.0001, 2\n0.0002,3.5\n")
+                .unwrap();
         assert_eq!(
             render_csv(&c, &[9.0, 8.0, 7.25]),
             "time_s,accel_g\n0.0000,9\n0.0001,8\n0.0002,7.25\n"
@@ -427,70 +287,11 @@ mod tests {
             "5.551115123125783e-17".parse::<f64>().unwrap(),
             5.551115123125783e-17
         );
-    }
-
-    #[test]
-    fn a_unit_in_the_header_is_read() {
-        // What `sledctl log export` and `sledctl export` write.
-        let c = parse_csv("time_s,value [lbf]\n0,1\n0.0001,2\n0.0002,3\n", "x.csv").unwrap();
-        assert_eq!(c.header.as_deref(), Some("time_s,value [lbf]"));
-        assert_eq!(c.unit.as_deref(), Some("lbf"));
-        assert_eq!(c.values, vec![1.0, 2.0, 3.0]);
+        let c = channel_csv::parse("time_s,value [lbf]\n0,1\n0.0001,2\n0.0002,3\n").unwrap();
         assert_eq!(
             render_csv(&c, &[1.0, 2.0, 3.0]),
             "time_s,value [lbf]\n0,1\n0.0001,2\n0.0002,3\n"
         );
-        let c = parse_csv("time [s],force (kN)\n0,1\n1,2\n2,3\n", "x.csv").unwrap();
-        assert_eq!(c.unit.as_deref(), Some("kN"));
-        assert_eq!(
-            parse_csv("t,v\n0,1\n1,2\n2,3\n", "x.csv").unwrap().unit,
-            None
-        );
-        assert_eq!(header_unit("value []"), None);
-        let e = parse_csv("time [ms],value [lbf]\n0,1\n1,2\n2,3\n", "x.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("seconds"), "{e}");
-        // A record's non-finite sample, exported as NaN, is named.
-        let e = parse_csv("time_s,value [g]\n0,1\n0.001,NaN\n0.002,3\n", "x.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("line 3") && e.contains("NaN"), "{e}");
-    }
-
-    #[test]
-    fn bad_csv_names_the_line() {
-        let e = parse_csv("time_s,v\n0,1\n1,x\n", "in.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("in.csv line 3") && e.contains("'x'"), "{e}");
-        let e = parse_csv("0,1\n1,2,3\n", "in.csv").unwrap_err().to_string();
-        assert!(e.contains("line 2") && e.contains("2 columns"), "{e}");
-        let e = parse_csv("0,1\n1,2\n1,3\n", "in.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("line 3") && e.contains("does not follow"), "{e}");
-        let e = parse_csv("time_ms,v\n0,1\n", "in.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("seconds"), "{e}");
-        assert!(parse_csv("t,v\n0,1\n1,2\n", "in.csv").is_err());
-    }
-
-    #[test]
-    fn rate_from_the_time_column_and_uneven_steps() {
-        let c = parse_csv("0,0\n0.0001,0\n0.0002,0\n0.0003,0\n", "in.csv").unwrap();
-        let (rate, warning) = sample_rate(&c, "in.csv").unwrap();
-        assert!((rate - 10_000.0).abs() < 1e-6 && warning.is_none());
-        let uneven = parse_csv("0,0\n0.0001,0\n0.00025,0\n0.0003,0\n", "in.csv").unwrap();
-        let e = sample_rate(&uneven, "in.csv").unwrap_err().to_string();
-        assert!(
-            e.contains("not uniformly sampled") && e.contains("line 3"),
-            "{e}"
-        );
-        let jitter = parse_csv("0,0\n0.0001001,0\n0.0002,0\n0.0003,0\n", "in.csv").unwrap();
-        let (_, warning) = sample_rate(&jitter, "in.csv").unwrap();
-        assert!(warning.unwrap().contains("vary"));
     }
 
     #[test]
