@@ -8,7 +8,7 @@
 //! have written it. Seeds: `fuzz/seeds/<name>/`; run with `scripts/fuzz`.
 //! A crash found here becomes a plain `#[test]` in the crate at fault.
 
-use std::sync::OnceLock;
+use std::sync::{Once, OnceLock};
 
 use sled_analysis::cfc::{Cfc, EndTreatment, FilterOptions, filter_cfc};
 use sled_analysis::channel_csv;
@@ -206,10 +206,34 @@ pub fn config(data: &[u8]) {
     }
 }
 
+/// Lets a panic raised inside the `mcap` crate unwind instead of aborting.
+/// mcap 0.26 panics on some malformed chunks (an overflowing subtraction in
+/// `sans_io/linear_reader.rs` with overflow checks on, found by this
+/// target: `fuzz/seeds/record/mcap-chunk-length-overflow.mcap`);
+/// `sled-record`'s reader runs mcap's reader under `catch_unwind` and
+/// reports such a record as malformed. libFuzzer's panic hook aborts on
+/// every panic, caught or not, so without this the target would stop on a
+/// panic the product handles. Any other panic still aborts, and so does an
+/// mcap panic the reader does not catch (libfuzzer-sys catches it around
+/// the target and aborts).
+fn let_mcap_panics_unwind() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let fuzzer_hook = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let in_mcap = info.location().is_some_and(|l| l.file().contains("/mcap-"));
+            if !in_mcap {
+                fuzzer_hook(info);
+            }
+        }));
+    });
+}
+
 /// The MCAP reader through its public API: open the bytes as a record (as
 /// a finished `.mcap` or, for inputs of odd length, a `.partial` one) and
 /// read everything a command would.
 pub fn record(data: &[u8]) {
+    let_mcap_panics_unwind();
     let name = if data.len() % 2 == 0 {
         "fuzz.mcap"
     } else {

@@ -102,7 +102,9 @@ impl Catalog {
     /// what is left out).
     pub fn resolve(&self, id: &str) -> Result<Pulse, PulseError> {
         let id = id.trim();
-        if id.len() >= 5 && id[..5].eq_ignore_ascii_case("fig3:") {
+        // `get`, not `[..5]`: an id with a non-ASCII character in its first
+        // five bytes is an unknown id, not a panic (found by fuzzing).
+        if id.get(..5).is_some_and(|p| p.eq_ignore_ascii_case("fig3:")) {
             return self.resolve_fig3(id);
         }
         self.get(id).cloned().ok_or_else(|| PulseError::UnknownId {
@@ -204,6 +206,23 @@ mod tests {
         assert_eq!(p.id, "fig3:LL1(ACC1=20,T1=0.05,T2=0.2)");
         assert_eq!(p.shape.peak(), (0.05, 20.0));
         assert_eq!(c.fig3_pulses().len(), 1);
+    }
+
+    #[test]
+    fn a_non_ascii_id_is_unknown_not_a_panic() {
+        // The fuzz target `config` found `pulse = "fig1\u{FFFD}:3"` in a test
+        // file panicking on a byte slice inside the character.
+        for id in [
+            "fig1\u{FFFD}:3",
+            "fig3\u{e9}",
+            "\u{e9}\u{e9}\u{e9}",
+            "fi\u{1F600}",
+        ] {
+            assert!(
+                matches!(cat().resolve(id), Err(PulseError::UnknownId { .. })),
+                "{id}"
+            );
+        }
     }
 
     #[test]
