@@ -285,11 +285,38 @@ fn replay_to_bus_plays_every_frame_with_its_recorded_timing() {
         v["late_p99_us"],
         v["realtime"]
     );
-    // 1 ms for 99 % of the frames. On this shared 2-core VM a single stall of
-    // the player of 1-2 ms (the whole machine busy) shows up now and then, so
-    // the worst frame is held to 5 ms; docs/performance.md has the numbers.
-    assert!(p99 < 1_000_000, "timing error p99 {p99} ns");
-    assert!(worst < 5_000_000, "worst timing error {worst} ns");
+    // 1 ms for 99 % of the frames, and 5 ms for the worst, beyond what this
+    // machine's own timer does right now: a bare 1 kHz absolute-deadline
+    // loop at the same priority, measured here just after the replay. On a
+    // quiet machine the baseline is ~0 and the bounds are 1 ms and 5 ms; on
+    // a shared VM that misses its deadlines (p99 2-3 ms measured on
+    // 2026-12-19) the player cannot beat the timer it runs on, and the test
+    // asks only that it adds no more than that. docs/performance.md.
+    let (base_p99, base_worst) = bare_timer_lateness_ns(1500);
+    eprintln!(
+        "bare timer baseline: lateness p99 {:.0} µs, worst {:.0} µs",
+        base_p99 as f64 * 1e-3,
+        base_worst as f64 * 1e-3
+    );
+    assert!(
+        p99 < 1_000_000 + base_p99,
+        "timing error p99 {p99} ns (timer baseline p99 {base_p99} ns)"
+    );
+    assert!(
+        worst < 5_000_000 + base_worst,
+        "worst timing error {worst} ns (timer baseline worst {base_worst} ns)"
+    );
+}
+
+/// The lateness (p99, worst, ns) of `ticks` wake-ups of a bare 1 kHz
+/// absolute-deadline loop on this thread (at its current priority).
+fn bare_timer_lateness_ns(ticks: usize) -> (i64, i64) {
+    let mut timer = sled_host::rt::Periodic::starting_at(1_000_000, sled_host::rt::monotonic_ns());
+    let mut late: Vec<i64> = (0..ticks)
+        .map(|_| timer.wait().lateness_ns() as i64)
+        .collect();
+    late.sort_unstable();
+    (late[late.len() * 99 / 100], *late.last().unwrap_or(&0))
 }
 
 #[test]

@@ -233,5 +233,7 @@ fn cantools_decodes_our_frames_signal_for_signal() {
             .starts_with(&format!("OK {expected_frames} frames")),
         "{out}"
     );
-    assert_eq!(msg::HostArm::LEN, 12);
+    // HOST_Arm is a CAN FD frame (challenge and MAC, protocol version 2):
+    // cantools decoded it at its DBC length above.
+    assert_eq!(msg::HostArm::LEN, 20);
 }
