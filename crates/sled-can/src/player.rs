@@ -206,14 +206,14 @@ mod tests {
         let status = SledStatus::default().to_frame().unwrap();
         let frames = vec![
             (1, hb.to_frame().unwrap()),
-            (2, status.clone()),
+            (2, status),
             (3, arm.to_frame().unwrap()),
             (4, hb.to_frame().unwrap()),
             (5, fire.to_frame().unwrap()),
-            (6, status.clone()),
+            (6, status),
         ];
         let (kept, left) = leave_out_host_frames(frames, db);
-        assert_eq!(kept, vec![(2, status.clone()), (6, status)]);
+        assert_eq!(kept, vec![(2, status), (6, status)]);
         assert_eq!(left.total, 4);
         assert_eq!(left.describe(), "2 HOST_Heartbeat, 1 HOST_Arm, 1 HOST_Fire");
         // Every message the host sends is covered, and no node's.
