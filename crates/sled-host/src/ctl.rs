@@ -1147,6 +1147,18 @@ mod tests {
             out
         }
 
+        /// Armed, one tick, then fired at once (token 1, session 7).
+        fn fired(c: CtlConfig) -> Sim {
+            let mut s = Sim::new(c);
+            s.command(CtlCommand::SetBaseState(HostState::Armed));
+            s.tick();
+            s.command(CtlCommand::Fire {
+                fire: test_fire(1, 7),
+                at_ns: s.t,
+            });
+            s
+        }
+
         fn command(&mut self, c: CtlCommand) {
             let mut out = Outbox::default();
             self.c.on_command(c, self.t, &mut out);
@@ -1313,13 +1325,7 @@ mod tests {
         map[1] = Some(0);
         map[4] = Some(1);
         c.input_channel = vec![map];
-        let mut s = Sim::new(c);
-        s.command(CtlCommand::SetBaseState(HostState::Armed));
-        s.tick();
-        s.command(CtlCommand::Fire {
-            fire: test_fire(1, 7),
-            at_ns: s.t,
-        });
+        let mut s = Sim::fired(c);
         for k in 0..60 {
             if k == 30 {
                 s.c.on_rx(RxToCtl::DaqHeartbeat {
@@ -1358,13 +1364,7 @@ mod tests {
     fn a_daq_node_that_stops_streaming_mid_shot_aborts_it() {
         let mut c = config();
         c.input_channel = vec![[None; MAX_INPUTS]];
-        let mut s = Sim::new(c);
-        s.command(CtlCommand::SetBaseState(HostState::Armed));
-        s.tick();
-        s.command(CtlCommand::Fire {
-            fire: test_fire(1, 7),
-            at_ns: s.t,
-        });
+        let mut s = Sim::fired(c);
         let beat = |s: &mut Sim, state| {
             s.c.on_rx(RxToCtl::DaqHeartbeat {
                 rx_ns: s.t,
@@ -1414,13 +1414,7 @@ mod tests {
     /// (60 ms here) and commands Safe every 10 ms from then on.
     #[test]
     fn a_rig_that_dies_mid_pulse_is_lost_by_the_watchdog_and_commanded_safe() {
-        let mut s = Sim::new(config());
-        s.command(CtlCommand::SetBaseState(HostState::Armed));
-        s.tick();
-        s.command(CtlCommand::Fire {
-            fire: test_fire(1, 7),
-            at_ns: s.t,
-        });
+        let mut s = Sim::fired(config());
         for _ in 0..40 {
             s.tick();
         }
@@ -1461,13 +1455,7 @@ mod tests {
     fn over_travel_aborts_at_once_and_repeats_until_the_sled_is_safe() {
         let mut c = config();
         c.limits.max_position_m = 0.02;
-        let mut s = Sim::new(c);
-        s.command(CtlCommand::SetBaseState(HostState::Armed));
-        s.tick();
-        s.command(CtlCommand::Fire {
-            fire: test_fire(1, 7),
-            at_ns: s.t,
-        });
+        let mut s = Sim::fired(c);
         let mut aborted_at = None;
         for _ in 0..100 {
             s.tick();
@@ -1555,13 +1543,7 @@ mod tests {
 
     #[test]
     fn a_fire_the_sled_does_not_take_is_aborted() {
-        let mut s = Sim::new(config());
-        s.command(CtlCommand::SetBaseState(HostState::Armed));
-        s.tick();
-        s.command(CtlCommand::Fire {
-            fire: test_fire(1, 7),
-            at_ns: s.t,
-        });
+        let mut s = Sim::fired(config());
         for _ in 0..200 {
             if s.sled == SledState::Firing {
                 s.sled = SledState::Armed; // refused
