@@ -27,9 +27,13 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
     assert_eq!(v["acceptance"]["passed"], true, "{}", v["acceptance"]);
     // The host's missing-sample counts, one per recorded channel (the sled's three included).
     let gaps = v["missing_samples"]["channels"].as_array().unwrap();
+    let sled_limit_pct = sled_config::builtin::mock_rig()
+        .unwrap()
+        .acceptance
+        .max_missing_sled_pct;
     assert!(
         gaps.iter()
-            .any(|c| c["channel"] == "sled_accel" && c["limit_pct"] == 2.0),
+            .any(|c| c["channel"] == "sled_accel" && c["limit_pct"] == sled_limit_pct),
         "{}",
         v["missing_samples"]
     );
