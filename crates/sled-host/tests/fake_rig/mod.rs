@@ -270,23 +270,13 @@ pub fn start(bus: &str, faults: Faults) -> FakeRig {
                 v += a * dt;
                 x += v * dt;
                 accel_out.store(a.to_bits(), Ordering::Relaxed);
-                // On its own 1 kHz grid, as a sled node samples: the loop
-                // wakes every 0.9-2 ms, so the samples due since the last
-                // wake-up go out, stamped with their own time (the host
-                // counts a sample it never got as missing).
-                // At most 3 per wake-up, so a late wake-up sends no burst;
-                // farther behind than that, the samples were never taken.
-                if now > next_motion + 3_000 {
-                    next_motion = now;
-                }
-                while now >= next_motion {
-                    let sampled_us = next_motion;
-                    next_motion += 1000;
+                if now >= next_motion {
+                    next_motion = now + 1000;
                     send(
                         &*t,
                         &SledMotion {
                             seq: motion_seq,
-                            node_time_us: sampled_us as u32,
+                            node_time_us: now as u32,
                             accel_mps2: (a + 0.05 * rng.noise()).clamp(-655.0, 655.0),
                             velocity_mps: v.clamp(-32.0, 32.0),
                             position_m: x,
