@@ -314,7 +314,10 @@ impl Latch {
     /// Asks the control thread to command the sled safe with `reason`
     /// (the first request's reason is kept until taken).
     pub fn request_abort(&self, reason: WireReason) {
-        let raw = u8::try_from(reason.raw()).unwrap_or(0);
+        // Every wire reason fits a byte (the DBC's 0-16). One that did not
+        // is stored as a value no reason has, which `take_abort` hands out
+        // as Internal: still an abort, never the `None` reason 0.
+        let raw = u8::try_from(reason.raw()).unwrap_or(Latch::NONE - 1);
         let _ = self
             .abort
             .compare_exchange(Latch::NONE, raw, Ordering::AcqRel, Ordering::Acquire);
