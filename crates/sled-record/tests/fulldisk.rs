@@ -243,9 +243,13 @@ fn on_a_real_small_filesystem_room_is_checked_reserved_and_a_full_disk_falls_bac
         fallback_dir: Some(fallback.path().to_path_buf()),
         ..fast_options()
     };
-    let (status, finished) = record(&fs.0, options, None);
-    assert!(status.in_memory.is_some());
+    // Whether the disk is full already when the data are flushed or only
+    // when the summary is written depends on how the writer cut its chunks
+    // (by wall-clock age too), so the live status is not asserted here
+    // (it failed CI once); the outcome is: the record went to the fallback.
+    let (_status, finished) = record(&fs.0, options, None);
     let finished = finished.unwrap();
+    assert!(finished.fallback.is_some(), "no fallback: {finished:?}");
     assert_eq!(finished.path, fallback.path().join("full.mcap"));
     let r = Record::open(&finished.path).unwrap();
     assert!(r.integrity().is_whole(), "{}", r.integrity().describe());
