@@ -9,6 +9,7 @@
 //!   and the same bus in one process for unit tests.
 //! - [`asyncio::AsyncReceiver`]: frames as a tokio stream.
 //! - [`clock`]: the injected clock the whole project uses.
+//! - [`sim`]: what a node of a deterministic co-simulation looks like.
 //!
 //! Open a bus by name with [`open`]: `can0`, `vcan0`, or `vbus:NAME`
 //! (optionally `vbus:NAME?bitrate=500k&dbitrate=2M&fd=1&own=1`).
@@ -16,6 +17,7 @@
 pub mod asyncio;
 pub mod clock;
 pub mod player;
+pub mod sim;
 pub mod socketcan;
 pub mod transport;
 pub mod vbus;

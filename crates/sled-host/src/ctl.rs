@@ -843,29 +843,71 @@ pub fn spawn(
         })
 }
 
-fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) -> CtlReport {
-    let period = c.cfg.period_ns;
-    let mut timer = Periodic::starting_at(period, start_ns);
-    let mut stats = LoopStats::new();
-    let mut latency = LatencyStats::default();
-    let mut out = Outbox::default();
-    let mut send_failures = 0u64;
-    let mut prev_woke: Option<u64> = None;
-    let alloc_start = crate::alloc_count::count();
-    let mut stopping = false;
-    while !stopping {
+fn run_loop(c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) -> CtlReport {
+    let mut timer = Periodic::starting_at(c.cfg.period_ns, start_ns);
+    let mut lp = CtlLoop::new(c);
+    loop {
         let wake = timer.wait();
+        if !lp.period(io, &wake, rt::monotonic_ns) {
+            break;
+        }
+    }
+    lp.report(grant)
+}
+
+/// One control period after another: what the control thread does at every
+/// wake-up of its timer, as a step function over explicit state, so the
+/// threaded driver ([`spawn`]) and the deterministic co-simulation
+/// (`crate::cosim`) run the same code. Time comes in as the [`Wake`] and
+/// the `now_ns` clock (the OS clock on a thread, the simulated one in the
+/// co-simulation); nothing here sleeps.
+#[derive(Debug)]
+pub struct CtlLoop {
+    c: Controller,
+    stats: LoopStats,
+    latency: LatencyStats,
+    out: Outbox,
+    send_failures: u64,
+    prev_woke: Option<u64>,
+    alloc_start: Option<u64>,
+}
+
+impl CtlLoop {
+    pub fn new(c: Controller) -> Self {
+        CtlLoop {
+            c,
+            stats: LoopStats::new(),
+            latency: LatencyStats::default(),
+            out: Outbox::default(),
+            send_failures: 0,
+            prev_woke: None,
+            alloc_start: crate::alloc_count::count(),
+        }
+    }
+
+    /// The controller, as it stands.
+    pub fn controller(&self) -> &Controller {
+        &self.c
+    }
+
+    /// Runs the period of `wake`; false when the loop is to end (a Stop,
+    /// or a supervisor that is gone).
+    pub fn period(&mut self, io: &mut CtlIo, wake: &Wake, now_ns: impl Fn() -> u64) -> bool {
+        let period = self.c.cfg.period_ns;
+        let c = &mut self.c;
+        let out = &mut self.out;
+        let mut stopping = false;
         out.clear();
         // Commands first (a Stop or an Abort is never delayed by data).
         while let Ok(cmd) = io.commands.pop() {
             if cmd == CtlCommand::Stop {
                 stopping = true;
             }
-            c.on_command(cmd, wake.deadline_ns, &mut out);
+            c.on_command(cmd, wake.deadline_ns, out);
         }
         // Then the must-deliver requests, which need no room in the queue.
         if let Some(reason) = io.live.latch.take_abort() {
-            c.on_command(CtlCommand::Abort { reason }, wake.deadline_ns, &mut out);
+            c.on_command(CtlCommand::Abort { reason }, wake.deadline_ns, out);
         }
         if io.live.latch.stop_requested() {
             stopping = true;
@@ -874,7 +916,7 @@ fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) ->
         // armed or flying is aborted, and the thread ends.
         if io.commands.is_abandoned() {
             if c.shot_active() {
-                c.fault(CtlAbort::SupervisorGone, wake.deadline_ns, &mut out);
+                c.fault(CtlAbort::SupervisorGone, wake.deadline_ns, out);
             }
             stopping = true;
         }
@@ -886,17 +928,13 @@ fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) ->
         let lost = io.record.as_ref().map_or(0, |r| r.producer.lost())
             + io.live.lost_elsewhere.load(Ordering::Relaxed);
         if lost > 0 {
-            c.fault(
-                CtlAbort::RecorderOverflow { lost },
-                wake.deadline_ns,
-                &mut out,
-            );
+            c.fault(CtlAbort::RecorderOverflow { lost }, wake.deadline_ns, out);
         }
-        c.tick(wake.tick, wake.deadline_ns, &mut out);
+        c.tick(wake.tick, wake.deadline_ns, out);
 
         for f in out.frames() {
             if io.transport.send(f).is_err() {
-                send_failures += 1;
+                self.send_failures += 1;
                 let id = (f.id().raw() & 0x7FF) as u16;
                 let _ = io.events.push(CtlEvent::SendFailed {
                     at_ns: wake.deadline_ns,
@@ -904,9 +942,9 @@ fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) ->
                 });
             }
         }
-        let sent_ns = rt::monotonic_ns();
+        let sent_ns = now_ns();
         if let Some(rx_ns) = out.setpoint_from_rx_ns {
-            latency.record(rx_ns, sent_ns);
+            self.latency.record(rx_ns, sent_ns);
         }
         for e in out.events() {
             let _ = io.events.push(*e);
@@ -931,9 +969,9 @@ fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) ->
         }
         live.ticks.store(wake.tick, Ordering::Relaxed);
 
-        let work_end = rt::monotonic_ns();
-        let streak = stats.record(&wake, work_end, period);
-        live.overruns.store(stats.overruns(), Ordering::Relaxed);
+        let work_end = now_ns();
+        let streak = self.stats.record(wake, work_end, period);
+        live.overruns.store(self.stats.overruns(), Ordering::Relaxed);
         let lateness = wake.lateness_ns();
         if lateness > c.cfg.late_tick_ns {
             live.late_ticks.fetch_add(1, Ordering::Relaxed);
@@ -959,10 +997,13 @@ fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) ->
                 let _ = rec.producer.push_row(rec.setpoint, t, &row);
             }
             let timing = LoopTiming {
-                period_s: prev_woke.map_or(period as f64, |p| (wake.woke_ns - p) as f64) * 1e-9,
+                period_s: self
+                    .prev_woke
+                    .map_or(period as f64, |p| (wake.woke_ns - p) as f64)
+                    * 1e-9,
                 jitter_s: wake.lateness_ns() as f64 * 1e-9,
                 compute_s: (work_end - wake.woke_ns) as f64 * 1e-9,
-                overruns: stats.overruns(),
+                overruns: self.stats.overruns(),
             };
             let _ = rec.producer.push_timing(rec.timing, t, &timing);
             for e in out.events() {
@@ -971,16 +1012,21 @@ fn run_loop(mut c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) ->
                 let _ = rec.producer.push_event(t, level, "control", text.as_str());
             }
         }
-        prev_woke = Some(wake.woke_ns);
+        self.prev_woke = Some(wake.woke_ns);
+        !stopping
     }
-    let allocs = crate::alloc_count::count().map(|n| n - alloc_start.unwrap_or(n));
-    CtlReport {
-        grant,
-        timing: stats.summary(),
-        latency: latency.summary(),
-        send_failures,
-        final_phase: c.phase,
-        allocations_after_start: allocs,
+
+    /// The loop's report, at its end.
+    pub fn report(self, grant: RtGrant) -> CtlReport {
+        let allocs = crate::alloc_count::count().map(|n| n - self.alloc_start.unwrap_or(n));
+        CtlReport {
+            grant,
+            timing: self.stats.summary(),
+            latency: self.latency.summary(),
+            send_failures: self.send_failures,
+            final_phase: self.c.phase,
+            allocations_after_start: allocs,
+        }
     }
 }
 

@@ -15,6 +15,7 @@ pub mod acceptance;
 pub mod alloc_count;
 pub mod channels;
 pub mod control;
+pub mod cosim;
 pub mod ctl;
 pub mod error;
 pub mod gaps;

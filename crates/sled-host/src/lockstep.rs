@@ -59,12 +59,120 @@ pub fn design_signals() -> Vec<(String, String)> {
         .collect()
 }
 
-/// Starts the thread; it ends when `stop` is set and the queue is empty, or
-/// at `t_end_s`.
+/// The lockstep simulator as a step function over explicit state: fed one
+/// input at a time, by the thread of [`spawn`] or, on the deterministic
+/// co-simulation, by `crate::cosim` after every control period.
+///
+/// The record's contract (`sled_record::shot`): the simulation starts from
+/// rest at the first input sample, with the floor at that sample's
+/// acceleration, so a replay of the record, fed the same samples, runs the
+/// same simulation.
+#[derive(Debug)]
+pub struct Lockstep {
+    stream: Stream,
+    record: Option<SimRecord>,
+    live: Arc<Live>,
+    t_end_s: f64,
+    state: Option<sled_model::StreamState>,
+    started: bool,
+    last_t: f64,
+    sum: LockstepSummary,
+}
+
+impl Lockstep {
+    pub fn new(stream: Stream, record: Option<SimRecord>, t_end_s: f64, live: Arc<Live>) -> Self {
+        Lockstep {
+            stream,
+            record,
+            live,
+            t_end_s,
+            state: None,
+            started: false,
+            last_t: 0.0,
+            sum: LockstepSummary::default(),
+        }
+    }
+
+    /// Steps the model on everything waiting in `input`; how many inputs.
+    pub fn drain(&mut self, input: &mut rtrb::Consumer<SimInput>) -> usize {
+        let backlog = input.slots();
+        self.sum.worst_backlog = self.sum.worst_backlog.max(backlog);
+        let mut n = 0;
+        while let Ok(x) = input.pop() {
+            self.feed(x);
+            n += 1;
+        }
+        n
+    }
+
+    /// Steps the model to one input (inputs out of order, past the end or
+    /// not a number are counted and skipped).
+    pub fn feed(&mut self, x: SimInput) {
+        self.sum.inputs += 1;
+        if x.t_s <= self.last_t || x.t_s.is_nan() || x.t_s > self.t_end_s {
+            return;
+        }
+        if !self.started {
+            self.started = true;
+            match self.stream.start(x.t_s, x.accel_g) {
+                Ok(s) => self.state = Some(s),
+                Err(e) => self.sum.error = Some(e.to_string()),
+            }
+        }
+        let Some(st) = self.state.as_mut() else {
+            return;
+        };
+        let floor = FloorInput {
+            t_s: x.t_s,
+            pulse_g: x.accel_g,
+        };
+        match self.stream.step(st, floor) {
+            Ok(sample) => {
+                self.sum.steps += 1;
+                self.last_t = x.t_s;
+                if let Some(rec) = self.record.as_mut() {
+                    let t_ns = rec.t0_ns as f64 + x.t_s * 1e9;
+                    let v = sample.design().values();
+                    if rec.producer.push_row(rec.group, t_ns as u64, &v)
+                        == Err(sled_record::PushError::Full)
+                    {
+                        self.live.lost_elsewhere.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+            }
+            Err(e) => {
+                let text = format!("lockstep simulation stopped at t = {:.4} s: {e}", x.t_s);
+                if let Some(rec) = self.record.as_mut() {
+                    let t_ns = rec.t0_ns as f64 + x.t_s * 1e9;
+                    let _ = rec
+                        .producer
+                        .push_event(t_ns as u64, Level::Warning, "lockstep", &text);
+                }
+                self.sum.error = Some(text);
+                self.sum.seat_failed_s = st.seat_failed_s();
+                self.sum.peaks = peaks_of(st.peaks.design.iter());
+                self.state = None;
+            }
+        }
+    }
+
+    /// What the simulator did, at its end.
+    pub fn finish(mut self) -> LockstepSummary {
+        self.sum.t_end_s = self.last_t;
+        if let Some(st) = &self.state {
+            self.sum.seat_failed_s = st.seat_failed_s();
+            self.sum.peaks = peaks_of(st.peaks.design.iter());
+        }
+        self.sum
+    }
+}
+
+/// Starts the thread; it ends when `stop` is set and the queue is empty.
+/// Inputs past `t_end_s` are skipped.
 pub fn spawn(
     stream: Stream,
     mut input: rtrb::Consumer<SimInput>,
-    mut record: Option<SimRecord>,
+    record: Option<SimRecord>,
     t_end_s: f64,
     stop: Arc<AtomicBool>,
     live: Arc<Live>,
@@ -72,81 +180,18 @@ pub fn spawn(
     std::thread::Builder::new()
         .name("sled-lockstep".into())
         .spawn(move || {
-            let mut sum = LockstepSummary::default();
-            // The record's contract (`sled_record::shot`): the simulation
-            // starts from rest at the first input sample, with the floor at
-            // that sample's acceleration, so a replay of the record, fed the
-            // same samples, runs the same simulation.
-            let mut state: Option<sled_model::StreamState> = None;
-            let mut started = false;
-            let mut last_t = 0.0f64;
+            let mut sim = Lockstep::new(stream, record, t_end_s, live);
             loop {
-                let backlog = input.slots();
-                sum.worst_backlog = sum.worst_backlog.max(backlog);
-                let Ok(x) = input.pop() else {
-                    if stop.load(Ordering::Acquire) {
+                if sim.drain(&mut input) == 0 {
+                    // The stop is looked at only on an empty queue: every
+                    // input handed over before it is simulated.
+                    if stop.load(Ordering::Acquire) && input.is_empty() {
                         break;
                     }
                     std::thread::sleep(Duration::from_millis(1));
-                    continue;
-                };
-                sum.inputs += 1;
-                if x.t_s <= last_t || x.t_s.is_nan() || x.t_s > t_end_s {
-                    continue;
-                }
-                if !started {
-                    started = true;
-                    match stream.start(x.t_s, x.accel_g) {
-                        Ok(s) => state = Some(s),
-                        Err(e) => sum.error = Some(e.to_string()),
-                    }
-                }
-                let Some(st) = state.as_mut() else { continue };
-                match stream.step(
-                    st,
-                    FloorInput {
-                        t_s: x.t_s,
-                        pulse_g: x.accel_g,
-                    },
-                ) {
-                    Ok(sample) => {
-                        sum.steps += 1;
-                        last_t = x.t_s;
-                        if let Some(rec) = record.as_mut() {
-                            let t_ns = rec.t0_ns as f64 + x.t_s * 1e9;
-                            let v = sample.design().values();
-                            if rec.producer.push_row(rec.group, t_ns as u64, &v)
-                                == Err(sled_record::PushError::Full)
-                            {
-                                live.lost_elsewhere.fetch_add(1, Ordering::Relaxed);
-                            }
-                        }
-                    }
-                    Err(e) => {
-                        let text =
-                            format!("lockstep simulation stopped at t = {:.4} s: {e}", x.t_s);
-                        if let Some(rec) = record.as_mut() {
-                            let t_ns = rec.t0_ns as f64 + x.t_s * 1e9;
-                            let _ = rec.producer.push_event(
-                                t_ns as u64,
-                                Level::Warning,
-                                "lockstep",
-                                &text,
-                            );
-                        }
-                        sum.error = Some(text);
-                        sum.seat_failed_s = st.seat_failed_s();
-                        sum.peaks = peaks_of(st.peaks.design.iter());
-                        state = None;
-                    }
                 }
             }
-            sum.t_end_s = last_t;
-            if let Some(st) = &state {
-                sum.seat_failed_s = st.seat_failed_s();
-                sum.peaks = peaks_of(st.peaks.design.iter());
-            }
-            sum
+            sim.finish()
         })
 }
 

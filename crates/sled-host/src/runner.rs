@@ -38,6 +38,7 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use serde::Serialize;
+use sled_can::clock::{Clock, MonotonicClock};
 use sled_can::{OpenOptions, Transport};
 use sled_protocol::CanMessage;
 use sled_protocol::msg::{
@@ -53,18 +54,19 @@ use sled_record::{
 
 use crate::acceptance::{self, Verdict};
 use crate::channels::ChannelMap;
+use crate::cosim::{self, CoSim, HostWorld};
 use crate::ctl::{
-    self, Controller, CtlConfig, CtlIo, CtlRecord, CtlReport, SpawnOptions, TickGrid,
+    self, Controller, CtlConfig, CtlIo, CtlLoop, CtlRecord, CtlReport, SpawnOptions, TickGrid,
 };
 use crate::error::{HostError, Result};
-use crate::lockstep::{self, LockstepSummary, SimRecord, design_signals};
+use crate::lockstep::{self, Lockstep, LockstepSummary, SimRecord, design_signals};
 use crate::msg::{
     CtlAbort, CtlCommand, CtlEvent, Live, MAX_INPUTS, daq_fault_text, sled_fault_text,
 };
 use crate::plan::Plan;
 use crate::preshot::{self, ChannelSpec, ChannelZero};
-use crate::rt::{self, LoopSummary, RtRequest};
-use crate::rx::{self, DaqBeat, RxCommand, RxIo, RxRecord, RxReport, RxSummary};
+use crate::rt::{LoopSummary, RtRequest};
+use crate::rx::{self, DaqBeat, Rx, RxCommand, RxIo, RxRecord, RxReport, RxSummary};
 use crate::state::{
     AbortReason, Action, ArmBlocker, Event, Machine, Nanos, SafeConfirmation, State, StateKind,
     TestToken, Timing,
@@ -342,13 +344,38 @@ pub fn node_channels(map: &ChannelMap, node: usize) -> Vec<usize> {
         .unwrap_or_default()
 }
 
-/// Runs one shot of `plan`.
+/// Runs one shot of `plan` in real time: the engines on threads of their
+/// own (control at SCHED_FIFO where granted), on the OS clock, on the bus
+/// the options or the rig file name.
 pub fn run_shot(plan: &Plan, opts: &RunOptions, obs: &mut dyn Observer) -> Result<ShotResult> {
+    run_shot_on(plan, opts, None, obs)
+}
+
+/// Runs one shot of `plan` on the deterministic co-simulation `world`
+/// ([`crate::cosim`]): the same supervisor and engines as [`run_shot`],
+/// stepped in this thread on the world's simulated clock with the world's
+/// rig nodes, on its in-process bus ([`cosim::BUS_NAME`]). The same plan,
+/// options and world give the same shot on any machine.
+pub fn run_shot_cosim(
+    plan: &Plan,
+    opts: &RunOptions,
+    world: &mut CoSim,
+    obs: &mut dyn Observer,
+) -> Result<ShotResult> {
+    run_shot_on(plan, opts, Some(world), obs)
+}
+
+fn run_shot_on(
+    plan: &Plan,
+    opts: &RunOptions,
+    world: Option<&mut CoSim>,
+    obs: &mut dyn Observer,
+) -> Result<ShotResult> {
     obs.plan(plan);
     if !opts.yes && !obs.confirm(plan) {
         return Ok(ShotResult::declined());
     }
-    let mut shot = Shot::start(plan, opts)?;
+    let mut shot = Shot::start(plan, opts, world)?;
     let end = shot.sequence(obs);
     shot.finish(end, obs)
 }
@@ -373,10 +400,9 @@ struct Shot<'p> {
     rx_cmd: mpsc::Sender<RxCommand>,
     rx_reports: mpsc::Receiver<RxReport>,
     live: Arc<Live>,
-    ctl_thread: Option<std::thread::JoinHandle<CtlReport>>,
-    rx_thread: Option<std::thread::JoinHandle<RxSummary>>,
-    sim_thread: Option<std::thread::JoinHandle<LockstepSummary>>,
-    sim_stop: Arc<AtomicBool>,
+    engines: Engines<'p>,
+    /// The one clock of the shot: the OS's, or the co-simulation's.
+    clock: Arc<dyn Clock>,
     machine: Machine,
     base_sent: Option<HostState>,
     t0_ns: u64,
@@ -401,21 +427,75 @@ struct Shot<'p> {
 /// How often [`Shot::command`] tries a full queue, 0.5 ms apart.
 const COMMAND_TRIES: u32 = 200;
 
-fn now_ns() -> u64 {
-    rt::monotonic_ns()
+/// Where the receive, control and lockstep engines run.
+enum Engines<'p> {
+    /// Each on a thread of its own, in real time.
+    Threads {
+        ctl: Option<std::thread::JoinHandle<CtlReport>>,
+        rx: Option<std::thread::JoinHandle<RxSummary>>,
+        sim: Option<std::thread::JoinHandle<LockstepSummary>>,
+        sim_stop: Arc<AtomicBool>,
+    },
+    /// Stepped by the supervisor on a co-simulation's clock.
+    CoSim(Box<HostWorld<'p>>),
+}
+
+impl Engines<'_> {
+    /// Stops the engines and returns their reports. The control loop is
+    /// stopped through the latch, which needs no room in a queue, so no
+    /// join waits on a Stop that was not delivered; the receive thread's
+    /// channel is unbounded (and a gone thread makes the send fail and the
+    /// join return at once).
+    fn stop(
+        &mut self,
+        live: &Live,
+        rx_cmd: &mpsc::Sender<RxCommand>,
+    ) -> (Option<CtlReport>, RxSummary, LockstepSummary) {
+        live.latch.request_stop();
+        match self {
+            Engines::Threads { ctl, rx, sim, sim_stop } => {
+                sim_stop.store(true, Ordering::Release);
+                let ctl_report = ctl.take().and_then(|h| h.join().ok());
+                let _ = rx_cmd.send(RxCommand::Stop);
+                let rx_sum = rx.take().and_then(|h| h.join().ok()).unwrap_or_default();
+                let sim_sum = sim.take().and_then(|h| h.join().ok()).unwrap_or_default();
+                (ctl_report, rx_sum, sim_sum)
+            }
+            Engines::CoSim(world) => world.finish(),
+        }
+    }
 }
 
 impl<'p> Shot<'p> {
-    fn start(plan: &'p Plan, opts: &'p RunOptions) -> Result<Shot<'p>> {
+    fn start(
+        plan: &'p Plan,
+        opts: &'p RunOptions,
+        mut world: Option<&'p mut CoSim>,
+    ) -> Result<Shot<'p>> {
         let rig = &plan.req.rig;
-        let iface = opts
-            .bus
-            .clone()
-            .unwrap_or_else(|| rig.can.interface.clone());
+        // A co-simulated shot is on the world's own bus, whatever the
+        // options and the rig file name.
+        let iface = if world.is_some() {
+            cosim::BUS_NAME.to_string()
+        } else {
+            opts.bus
+                .clone()
+                .unwrap_or_else(|| rig.can.interface.clone())
+        };
+        let clock: Arc<dyn Clock> = match &world {
+            Some(w) => w.clock(),
+            None => Arc::new(MonotonicClock),
+        };
+        let now_ns = || clock.now().as_nanos();
         // The key first: a missing or bad key stops here, before the bus.
         let key = sled_config::key::key_for_interface(rig, &iface)
             .map_err(|e| HostError::Rig(e.to_string()))?;
-        let open = || sled_can::open(&iface, &OpenOptions::default());
+        let mut open = || -> Result<Box<dyn Transport>> {
+            match world.as_deref_mut() {
+                Some(w) => w.join(),
+                None => Ok(sled_can::open(&iface, &OpenOptions::default())?),
+            }
+        };
         let rx_tx: Arc<dyn Transport> = Arc::from(open()?);
         let ctl_tx: Arc<dyn Transport> = Arc::from(open()?);
         let sup_tx = open()?;
@@ -445,6 +525,7 @@ impl<'p> Shot<'p> {
         spec.software = opts.software.clone();
         // Refused here, before arming, when the directory has not the room for the record.
         let record_options = crate::room::record_options(plan, opts)?;
+        let queue = record_options.queue_capacity;
         let mut rec = Recorder::create(&opts.out_dir, &spec, record_options)?;
         let bus = rec.add_can_bus(&bus_topic(&iface))?;
         let sled_group = rec.add_group(
@@ -480,10 +561,19 @@ impl<'p> Shot<'p> {
         let lock_group = rec.add_group(SignalKind::SimLockstep, shot::GROUP_SIM_DESIGN, &design)?;
         let mut plan_prod = rec.producer_with("plan", 1 << 14, Backpressure::Wait)?;
         let sup_prod = rec.producer_with("supervisor", 1 << 14, Backpressure::Wait)?;
-        let ctl_prod = rec.producer("control")?;
-        let rx_prod = rec.producer_with("can-rx", 1 << 18, Backpressure::Drop)?;
-        let sim_prod = rec.producer("lockstep")?;
-        write_metadata(&rec, plan, opts, t0_ns)?;
+        // The real-time threads never wait for the writer (a full queue is
+        // counted loss, which aborts the shot); a co-simulated shot runs
+        // faster than real time, so its engines wait for room instead and
+        // the result never depends on how fast the disk is.
+        let engine_bp = if world.is_some() {
+            Backpressure::Wait
+        } else {
+            Backpressure::Drop
+        };
+        let ctl_prod = rec.producer_with("control", queue, engine_bp)?;
+        let rx_prod = rec.producer_with("can-rx", 1 << 18, engine_bp)?;
+        let sim_prod = rec.producer_with("lockstep", queue, engine_bp)?;
+        write_metadata(&rec, plan, opts, &iface, world.is_some(), t0_ns)?;
 
         // The command trajectory and the prediction, on the fire time base.
         let traj = &plan.profile.trajectory;
@@ -512,69 +602,93 @@ impl<'p> Shot<'p> {
         let (sim_p, sim_c) = rtrb::RingBuffer::new(1 << 13);
         let (rx_cmd_tx, rx_cmd_rx) = mpsc::channel();
         let (rx_rep_tx, rx_rep_rx) = mpsc::channel();
-        let rx_thread = rx::spawn(
-            plan.channels.clone(),
-            RxIo {
+        let rx_io = RxIo {
                 transport: rx_tx,
                 to_ctl: rx_ctl_p,
                 to_sup: rx_rep_tx,
                 commands: rx_cmd_rx,
                 live: live.clone(),
                 record: Some(RxRecord {
-                    producer: rx_prod,
-                    bus,
-                    sled: sled_group,
-                }),
-            },
-            opts.rt.fifo_priority.map(|p| (p - 10).max(1)),
-        )
-        .map_err(|source| HostError::Thread {
-            what: "receive",
-            source,
-        })?;
-        let _ = rx_cmd_tx.send(RxCommand::SetT0(t0_ns));
-        let sim_stop = Arc::new(AtomicBool::new(false));
-        let sim_thread = lockstep::spawn(
-            plan.stream(),
-            sim_c,
-            Some(SimRecord {
-                producer: sim_prod,
-                group: lock_group,
-                t0_ns,
+                producer: rx_prod,
+                bus,
+                sled: sled_group,
             }),
-            plan.sim_end_s(),
-            sim_stop.clone(),
-            live.clone(),
-        )
-        .map_err(|source| HostError::Thread {
-            what: "lockstep simulator",
-            source,
-        })?;
+        };
+        let _ = rx_cmd_tx.send(RxCommand::SetT0(t0_ns));
+        let sim_record = SimRecord {
+            producer: sim_prod,
+            group: lock_group,
+            t0_ns,
+        };
         let controller = Controller::new(ctl_config(plan, opts));
-        let ctl_thread = ctl::spawn(
-            controller,
-            CtlIo {
-                transport: ctl_tx,
-                rx: rx_ctl_c,
-                commands: cmd_c,
-                events: ev_p,
-                sim: Some(sim_p),
-                live: live.clone(),
-                record: Some(CtlRecord {
-                    producer: ctl_prod,
-                    setpoint: setpoint_group,
-                    timing: timing_group,
-                }),
-            },
-            SpawnOptions {
-                rt: opts.rt,
-                start_ns,
-            },
-        )
-        .map_err(|source| HostError::Thread {
-            what: "control",
-            source,
-        })?;
+        let ctl_io = CtlIo {
+            transport: ctl_tx,
+            rx: rx_ctl_c,
+            commands: cmd_c,
+            events: ev_p,
+            sim: Some(sim_p),
+            live: live.clone(),
+            record: Some(CtlRecord {
+                producer: ctl_prod,
+                setpoint: setpoint_group,
+                timing: timing_group,
+            }),
+        };
+        let engines = match world {
+            // The same engines, stepped by the supervisor on the world's clock.
+            Some(world) => Engines::CoSim(Box::new(HostWorld::new(
+                world,
+                Rx::new(plan.channels.clone(), rx_io),
+                (CtlLoop::new(controller), ctl_io),
+                (
+                    Lockstep::new(plan.stream(), Some(sim_record), plan.sim_end_s(), live.clone()),
+                    sim_c,
+                ),
+                grid,
+            ))),
+            None => {
+                let rx = rx::spawn(
+                    plan.channels.clone(),
+                    rx_io,
+                    opts.rt.fifo_priority.map(|p| (p - 10).max(1)),
+                )
+                .map_err(|source| HostError::Thread {
+                    what: "receive",
+                    source,
+                })?;
+                let sim_stop = Arc::new(AtomicBool::new(false));
+                let sim = lockstep::spawn(
+                    plan.stream(),
+                    sim_c,
+                    Some(sim_record),
+                    plan.sim_end_s(),
+                    sim_stop.clone(),
+                    live.clone(),
+                )
+                .map_err(|source| HostError::Thread {
+                    what: "lockstep simulator",
+                    source,
+                })?;
+                let ctl = ctl::spawn(
+                    controller,
+                    ctl_io,
+                    SpawnOptions {
+                        rt: opts.rt,
+                        start_ns,
+                    },
+                )
+                .map_err(|source| HostError::Thread {
+                    what: "control",
+                    source,
+                })?;
+                Engines::Threads {
+                    ctl: Some(ctl),
+                    rx: Some(rx),
+                    sim: Some(sim),
+                    sim_stop,
+                }
+            }
+        };
 
         let sled_timeout = rig
             .node_of_kind(sled_config::NodeKind::Sled)
@@ -597,10 +711,8 @@ impl<'p> Shot<'p> {
             rx_cmd: rx_cmd_tx,
             rx_reports: rx_rep_rx,
             live,
-            ctl_thread: Some(ctl_thread),
-            rx_thread: Some(rx_thread),
-            sim_thread: Some(sim_thread),
-            sim_stop,
+            engines,
+            clock,
             machine,
             base_sent: None,
             t0_ns,
@@ -622,8 +734,27 @@ impl<'p> Shot<'p> {
         })
     }
 
+    /// The shot's clock, ns: the OS's monotonic clock, or the co-simulation's.
+    fn now_ns(&self) -> u64 {
+        self.clock.now().as_nanos()
+    }
+
+    /// Lets `d` pass: a sleep in real time; on the co-simulation, every
+    /// event of the next `d` of simulated time.
+    fn pause(&mut self, d: Duration) {
+        match &mut self.engines {
+            Engines::Threads { .. } => std::thread::sleep(d),
+            Engines::CoSim(world) => world.advance(d),
+        }
+    }
+
+    /// Whether the shot runs on a co-simulation's clock.
+    fn virtual_time(&self) -> bool {
+        matches!(self.engines, Engines::CoSim(_))
+    }
+
     fn event(&mut self, level: Level, text: &str, obs: &mut dyn Observer) {
-        let _ = self.sup_prod.push_event(now_ns(), level, "host", text);
+        let _ = self.sup_prod.push_event(self.now_ns(), level, "host", text);
         obs.note(level, text);
         if level >= Level::Warning {
             self.notes.push(text.to_string());
@@ -662,7 +793,7 @@ impl<'p> Shot<'p> {
                 Ok(()) => return Ok(()),
                 Err(rtrb::PushError::Full(back)) => {
                     c = back;
-                    std::thread::sleep(Duration::from_micros(500));
+                    self.pause(Duration::from_micros(500));
                 }
             }
         }
@@ -689,7 +820,7 @@ impl<'p> Shot<'p> {
         }
     }
 
-    fn send(&self, m: &impl CanMessage) -> Result<()> {
+    fn send(&mut self, m: &impl CanMessage) -> Result<()> {
         let f = m.to_frame()?;
         let mut last = None;
         for _ in 0..50 {
@@ -697,7 +828,7 @@ impl<'p> Shot<'p> {
                 Ok(()) => return Ok(()),
                 Err(e) if e.is_transient() => {
                     last = Some(e);
-                    std::thread::sleep(Duration::from_millis(1));
+                    self.pause(Duration::from_millis(1));
                 }
                 Err(e) => return Err(e.into()),
             }
@@ -775,7 +906,7 @@ impl<'p> Shot<'p> {
 
     /// Takes everything the threads reported and keeps the machine moving.
     fn pump(&mut self, obs: &mut dyn Observer) {
-        let now = now_ns();
+        let now = self.now_ns();
         while let Ok(r) = self.rx_reports.try_recv() {
             match r {
                 RxReport::Status { rx_ns, status } => self.status = Some((rx_ns, status)),
@@ -837,7 +968,7 @@ impl<'p> Shot<'p> {
     }
 
     fn on_ctl_event(&mut self, e: CtlEvent, obs: &mut dyn Observer) {
-        let now = now_ns();
+        let now = self.now_ns();
         match e {
             CtlEvent::NodesHealthy { at_ns } => {
                 self.step(at_ns, Event::NodesHealthy, obs);
@@ -956,16 +1087,16 @@ impl<'p> Shot<'p> {
         obs: &mut dyn Observer,
         mut done: impl FnMut(&Shot<'_>) -> bool,
     ) -> bool {
-        let until = now_ns() + timeout_ns;
+        let until = self.now_ns() + timeout_ns;
         loop {
             self.pump(obs);
             if done(self) {
                 return true;
             }
-            if now_ns() >= until {
+            if self.now_ns() >= until {
                 return false;
             }
-            std::thread::sleep(Duration::from_millis(2));
+            self.pause(Duration::from_millis(2));
         }
     }
 
@@ -988,7 +1119,7 @@ impl<'p> Shot<'p> {
             )
         {
             let text = why.clone();
-            self.step(now_ns(), Event::Abort(AbortReason::Sequence { text }), obs);
+            self.step(self.now_ns(), Event::Abort(AbortReason::Sequence { text }), obs);
             return self.wait_final(obs);
         }
         end
@@ -1051,7 +1182,7 @@ impl<'p> Shot<'p> {
             blockers.push(b);
         }
         let token = TestToken(self.plan.token);
-        let step = self.step(now_ns(), Event::ArmRequest { token, blockers }, obs);
+        let step = self.step(self.now_ns(), Event::ArmRequest { token, blockers }, obs);
         if let Some(refusal) = step.refusal {
             return Ok(SeqEnd::Stopped(refusal.to_string()));
         }
@@ -1090,7 +1221,7 @@ impl<'p> Shot<'p> {
                     "the sled did not confirm the arm within 1 s".into()
                 };
                 self.step(
-                    now_ns(),
+                    self.now_ns(),
                     Event::Abort(AbortReason::Sequence { text: why }),
                     obs,
                 );
@@ -1103,9 +1234,9 @@ impl<'p> Shot<'p> {
         // 7. Countdown to t = 0.
         let fire_lead = 30 * MS;
         let t0 = self.t0_ns;
-        if now_ns() + fire_lead > t0 {
+        if self.now_ns() + fire_lead > t0 {
             self.step(
-                now_ns(),
+                self.now_ns(),
                 Event::Abort(AbortReason::Sequence {
                     text: format!(
                         "the rig was not armed before t = 0: the countdown ({:.1} s) is too short for this rig",
@@ -1118,9 +1249,9 @@ impl<'p> Shot<'p> {
         }
         obs.step(&format!(
             "armed: firing at t = 0, in {:.1} s",
-            (t0 - now_ns()) as f64 * 1e-9
+            (t0 - self.now_ns()) as f64 * 1e-9
         ));
-        let remaining = (t0 - fire_lead).saturating_sub(now_ns());
+        let remaining = (t0 - fire_lead).saturating_sub(self.now_ns());
         self.wait_for(remaining, obs, |s| {
             s.machine.state().kind() != StateKind::Armed
         });
@@ -1152,11 +1283,11 @@ impl<'p> Shot<'p> {
 
         // 8. The shot.
         let profile_s = self.plan.command_mps2.len() as f64 * self.plan.period_ns as f64 * 1e-9;
-        let budget = ((profile_s + 8.0) * 1e9) as u64 + (t0.saturating_sub(now_ns()));
+        let budget = ((profile_s + 8.0) * 1e9) as u64 + (t0.saturating_sub(self.now_ns()));
         let done = self.wait_for(budget, obs, |s| s.machine.state().is_final());
         if !done && !self.machine.state().is_final() {
             self.step(
-                now_ns(),
+                self.now_ns(),
                 Event::Abort(AbortReason::Sequence {
                     text: "the shot did not end in time".into(),
                 }),
@@ -1258,7 +1389,7 @@ impl<'p> Shot<'p> {
                 self.send(&segments[next])?;
                 next += 1;
                 // At most one segment per millisecond (docs/protocol.md).
-                std::thread::sleep(Duration::from_millis(1));
+                self.pause(Duration::from_millis(1));
                 self.pump(obs);
                 if let Some(ps) = self.profile_status
                     && ps.status == ProfileState::SequenceError
@@ -1335,10 +1466,10 @@ impl<'p> Shot<'p> {
         ));
         self.collected.clear();
         let _ = self.rx_cmd.send(RxCommand::Collect(true));
-        let win_start = now_ns();
+        let win_start = self.now_ns();
         let window = (self.opts.preshot_window_s * 1e9) as u64;
         self.wait_for(window, obs, |_| false);
-        let win_end = now_ns();
+        let win_end = self.now_ns();
 
         // Judge each channel on the sets inside the window.
         let mut windows: Vec<Vec<f64>> = vec![Vec::new(); map.channels.len()];
@@ -1442,6 +1573,11 @@ impl<'p> Shot<'p> {
     /// upload and the pre-shot window): a blocker on a real interface, a
     /// warning on the virtual bus. The figures go to the record either way.
     fn timer_check(&mut self, obs: &mut dyn Observer) -> Option<ArmBlocker> {
+        if self.virtual_time() {
+            let text = "control timer: not judged (the shot runs in virtual time on the co-simulation, where every tick is on time)";
+            self.event(Level::Info, text, obs);
+            return None;
+        }
         let live = &self.live;
         let sample = timer_check::TimerSample {
             ticks: live.ticks.load(Ordering::Relaxed),
@@ -1589,20 +1725,7 @@ impl<'p> Shot<'p> {
         self.pump(obs);
         obs.post_start(5);
         obs.post_step(0, "stopping the threads");
-        self.sim_stop.store(true, Ordering::Release);
-        self.live.latch.request_stop();
-        let ctl_report = self.ctl_thread.take().and_then(|h| h.join().ok());
-        let _ = self.rx_cmd.send(RxCommand::Stop);
-        let rx_sum = self
-            .rx_thread
-            .take()
-            .and_then(|h| h.join().ok())
-            .unwrap_or_default();
-        let sim_sum = self
-            .sim_thread
-            .take()
-            .and_then(|h| h.join().ok())
-            .unwrap_or_default();
+        let (ctl_report, rx_sum, sim_sum) = self.engines.stop(&self.live, &self.rx_cmd);
 
         let (outcome, safe_confirmation) = match (&end, self.machine.state()) {
             (_, State::Aborted {
@@ -1752,23 +1875,9 @@ impl<'p> Shot<'p> {
 
 impl Drop for Shot<'_> {
     fn drop(&mut self) {
-        // Threads that are still running (an error path) are told to stop.
-        // The latch needs no room in a queue: the join below never waits
-        // on a Stop that was not delivered. (The receive thread's channel
-        // is unbounded; if the thread is gone, the send fails and the join
-        // returns at once.)
-        self.sim_stop.store(true, Ordering::Release);
-        self.live.latch.request_stop();
-        let _ = self.rx_cmd.send(RxCommand::Stop);
-        if let Some(h) = self.ctl_thread.take() {
-            let _ = h.join();
-        }
-        if let Some(h) = self.rx_thread.take() {
-            let _ = h.join();
-        }
-        if let Some(h) = self.sim_thread.take() {
-            let _ = h.join();
-        }
+        // Engines still running (an error path) are stopped; after
+        // `finish` this finds them stopped already.
+        let _ = self.engines.stop(&self.live, &self.rx_cmd);
     }
 }
 
@@ -1885,7 +1994,14 @@ fn daq_signal(c: &sled_config::ChannelConfig, zero: f64, node: &str) -> Signal {
     s
 }
 
-fn write_metadata(rec: &Recorder, plan: &Plan, opts: &RunOptions, t0_ns: u64) -> Result<()> {
+fn write_metadata(
+    rec: &Recorder,
+    plan: &Plan,
+    opts: &RunOptions,
+    iface: &str,
+    virtual_time: bool,
+    t0_ns: u64,
+) -> Result<()> {
     let r = &plan.req;
     let test = &r.test;
     let mut t = BTreeMap::new();
@@ -1930,10 +2046,7 @@ fn write_metadata(rec: &Recorder, plan: &Plan, opts: &RunOptions, t0_ns: u64) ->
             name: &rig.name,
             description: &rig.description,
             file: &r.rig_source.name,
-            interface: opts
-                .bus
-                .clone()
-                .unwrap_or_else(|| rig.can.interface.clone()),
+            interface: iface.to_string(),
             control_rate_hz: rig.control.rate_hz,
             arm_window_s: plan.arm_window_s,
             limits: rig.rig_limits(),
@@ -1987,7 +2100,21 @@ fn write_metadata(rec: &Recorder, plan: &Plan, opts: &RunOptions, t0_ns: u64) ->
     let mut clock = BTreeMap::new();
     clock.insert(
         "clock".to_string(),
-        "CLOCK_MONOTONIC (ns); log times of every topic".to_string(),
+        if virtual_time {
+            "the simulated clock of a deterministic co-simulation (ns, virtual time); log times of every topic"
+        } else {
+            "CLOCK_MONOTONIC (ns); log times of every topic"
+        }
+        .to_string(),
+    );
+    clock.insert(
+        "pacing".into(),
+        if virtual_time {
+            "virtual time (co-simulation)"
+        } else {
+            "real time"
+        }
+        .into(),
     );
     clock.insert("time_origin_ns".into(), t0_ns.to_string());
     clock.insert(

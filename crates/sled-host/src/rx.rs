@@ -225,7 +225,9 @@ pub fn spawn(
                 lock_memory: false,
                 cpu: None,
             });
-            let mut sum = Rx::new(map, io).run();
+            let mut rx = Rx::new(map, io);
+            while rx.poll(Duration::from_millis(2)) {}
+            let mut sum = rx.finish();
             sum.realtime = grant.fifo.map(|g| match g {
                 Ok(w) => format!("SCHED_FIFO granted ({w})"),
                 Err(w) => format!("SCHED_FIFO refused ({w})"),
@@ -242,7 +244,10 @@ fn host_sent(id: u32) -> bool {
     )
 }
 
-struct Rx {
+/// The receive loop as a step function over explicit state: the thread of
+/// [`spawn`] polls it with a timeout; the deterministic co-simulation
+/// (`crate::cosim`) drains it after every step of the simulated bus.
+pub struct Rx {
     map: ChannelMap,
     io: RxIo,
     decoder: Decoder,
@@ -260,10 +265,19 @@ struct Rx {
     rate_hz: Vec<f64>,
     sum: RxSummary,
     row: Vec<f64>,
+    /// Host time of the newest frame (the clock summaries are taken there,
+    /// not at a clock read, so a co-simulated shot reports the same).
+    last_rx_ns: u64,
+}
+
+impl std::fmt::Debug for Rx {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Rx").finish_non_exhaustive()
+    }
 }
 
 impl Rx {
-    fn new(map: ChannelMap, io: RxIo) -> Self {
+    pub fn new(map: ChannelMap, io: RxIo) -> Self {
         let nodes = 1 + map.daq.len();
         let mut seq = vec![SeqTracker::new(16)];
         seq.extend(map.daq.iter().map(|_| SeqTracker::new(8)));
@@ -295,6 +309,7 @@ impl Rx {
                 ..RxSummary::default()
             },
             row: Vec::with_capacity(MAX_INPUTS),
+            last_rx_ns: 0,
             map,
             io,
         }
@@ -311,26 +326,52 @@ impl Rx {
         }
     }
 
-    fn run(mut self) -> RxSummary {
-        'outer: loop {
-            loop {
-                match self.io.commands.try_recv() {
-                    Ok(RxCommand::Stop) | Err(mpsc::TryRecvError::Disconnected) => break 'outer,
-                    Ok(cmd) => self.command(cmd),
-                    Err(mpsc::TryRecvError::Empty) => break,
-                }
+    /// Takes the supervisor's commands; false when it said Stop or is gone.
+    fn commands(&mut self) -> bool {
+        loop {
+            match self.io.commands.try_recv() {
+                Ok(RxCommand::Stop) | Err(mpsc::TryRecvError::Disconnected) => return false,
+                Ok(cmd) => self.command(cmd),
+                Err(mpsc::TryRecvError::Empty) => return true,
             }
-            match self.io.transport.recv_timeout(Duration::from_millis(2)) {
+        }
+    }
+
+    /// The commands, then at most one frame, waiting up to `timeout` for
+    /// it; false when the loop is to end.
+    pub fn poll(&mut self, timeout: Duration) -> bool {
+        if !self.commands() {
+            return false;
+        }
+        match self.io.transport.recv_timeout(timeout) {
+            Ok(Some(r)) => self.frame(&r),
+            Ok(None) => {}
+            Err(e) if e.is_transient() => self.sum.bus_errors += 1,
+            Err(_) => {
+                self.sum.bus_errors += 1;
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+        true
+    }
+
+    /// The commands, then every frame the bus has now, without waiting
+    /// (the co-simulation's step); false when the loop is to end.
+    pub fn drain_now(&mut self) -> bool {
+        if !self.commands() {
+            return false;
+        }
+        loop {
+            match self.io.transport.try_recv() {
                 Ok(Some(r)) => self.frame(&r),
-                Ok(None) => {}
+                Ok(None) => return true,
                 Err(e) if e.is_transient() => self.sum.bus_errors += 1,
                 Err(_) => {
                     self.sum.bus_errors += 1;
-                    std::thread::sleep(Duration::from_millis(1));
+                    return true;
                 }
             }
         }
-        self.finish()
     }
 
     fn command(&mut self, cmd: RxCommand) {
@@ -375,6 +416,7 @@ impl Rx {
     fn frame(&mut self, r: &sled_can::Received) {
         let rx_ns = r.timestamp.as_nanos();
         let f = &r.frame;
+        self.last_rx_ns = self.last_rx_ns.max(rx_ns);
         self.sum.frames += 1;
         if let Some(rec) = self.io.record.as_mut() {
             let id = f.id().raw();
@@ -601,7 +643,8 @@ impl Rx {
         });
     }
 
-    fn finish(mut self) -> RxSummary {
+    /// What the loop saw, at its end.
+    pub fn finish(mut self) -> RxSummary {
         let stats = self.decoder.stats();
         self.sum.decoded = stats.decoded;
         self.sum.refused = stats.refused();
@@ -613,7 +656,7 @@ impl Rx {
             .map(|(i, s)| (self.node_name(i), s.lost))
             .collect();
         self.sum.gaps = self.gaps.iter().map(|g| g.counts().clone()).collect();
-        let now = sled_can::clock::monotonic_now().as_nanos() as i64;
+        let now = self.last_rx_ns as i64;
         self.sum.clocks = self
             .clocks
             .iter()

@@ -89,39 +89,15 @@ pub fn run(
         if late >= period {
             stats.late_ticks += 1;
         }
-        loop {
-            match bus.try_recv() {
-                Ok(Some(r)) => pending.push(r),
-                Ok(None) => break,
-                // Reported once by the transport; the rig's own bus-off
-                // faults are simulated in its gates.
-                Err(e) if e.is_transient() => break,
-                Err(e) => return Err(Error::Bus(e)),
-            }
-        }
-        inbox.clear();
-        let mut i = 0;
-        while i < pending.len() {
-            if pending[i].timestamp <= deadline {
-                inbox.push(pending.remove(i));
-            } else {
-                i += 1;
-            }
-        }
-        stats.frames_received += inbox.len() as u64;
-        let t_work = clock.now();
-        let frames = rig.tick(deadline, &inbox);
-        for f in frames {
-            match bus.send(f) {
-                Ok(()) => stats.frames_sent += 1,
-                Err(e) if e.is_transient() => stats.send_errors += 1,
-                Err(e) => return Err(Error::Bus(e)),
-            }
-        }
-        let work = clock.now().saturating_duration_since(t_work).as_nanos() as u64;
-        stats.max_work_ns = stats.max_work_ns.max(work);
-        stats.total_work_ns += work;
-        stats.ticks += 1;
+        tick_once(
+            rig,
+            bus,
+            deadline,
+            &mut pending,
+            &mut inbox,
+            &mut stats,
+            &|| clock.now(),
+        )?;
         for e in rig.take_events() {
             on_event(&e);
         }
@@ -147,6 +123,129 @@ pub fn run(
             stats.missed_ticks += behind as u64;
             deadline = deadline + period * behind as u32;
         }
+    }
+}
+
+/// One tick of `rig` at `deadline`: what the bus delivered by then goes in,
+/// the rig steps, its frames go out. The one body of the real-time loop
+/// ([`run`]) and of the co-simulated rig ([`SimRig`]).
+fn tick_once(
+    rig: &mut Rig,
+    bus: &dyn Transport,
+    deadline: Timestamp,
+    pending: &mut Vec<Received>,
+    inbox: &mut Vec<Received>,
+    stats: &mut RunStats,
+    now: &dyn Fn() -> Timestamp,
+) -> Result<(), Error> {
+    loop {
+        match bus.try_recv() {
+            Ok(Some(r)) => pending.push(r),
+            Ok(None) => break,
+            // Reported once by the transport; the rig's own bus-off
+            // faults are simulated in its gates.
+            Err(e) if e.is_transient() => break,
+            Err(e) => return Err(Error::Bus(e)),
+        }
+    }
+    inbox.clear();
+    let mut i = 0;
+    while i < pending.len() {
+        if pending[i].timestamp <= deadline {
+            inbox.push(pending.remove(i));
+        } else {
+            i += 1;
+        }
+    }
+    stats.frames_received += inbox.len() as u64;
+    let t_work = now();
+    let frames = rig.tick(deadline, inbox);
+    for f in frames {
+        match bus.send(f) {
+            Ok(()) => stats.frames_sent += 1,
+            Err(e) if e.is_transient() => stats.send_errors += 1,
+            Err(e) => return Err(Error::Bus(e)),
+        }
+    }
+    let work = now().saturating_duration_since(t_work).as_nanos() as u64;
+    stats.max_work_ns = stats.max_work_ns.max(work);
+    stats.total_work_ns += work;
+    stats.ticks += 1;
+    Ok(())
+}
+
+/// The rig as a node of a deterministic co-simulation
+/// ([`sled_can::sim::SimNode`]): woken on every tick of its period on the
+/// simulated clock, it runs the same tick as the real-time loop. Its log
+/// lines are kept ([`SimRig::events`]).
+#[derive(Debug)]
+pub struct SimRig {
+    rig: Rig,
+    bus: Box<dyn Transport>,
+    next: Timestamp,
+    pending: Vec<Received>,
+    inbox: Vec<Received>,
+    stats: RunStats,
+    events: Vec<RigEvent>,
+}
+
+impl SimRig {
+    /// The rig of `cfg` on `bus`, booting at `now` (the simulated clock's
+    /// reading); its first tick is one period later.
+    pub fn new(cfg: MockConfig, bus: Box<dyn Transport>, now: Timestamp) -> Result<SimRig, Error> {
+        let rig = Rig::new(cfg, now)?;
+        let next = now + rig.tick_period();
+        Ok(SimRig {
+            rig,
+            bus,
+            next,
+            pending: Vec::new(),
+            inbox: Vec::new(),
+            stats: RunStats::default(),
+            events: Vec::new(),
+        })
+    }
+
+    /// The rig (its sled, plant, DAQ nodes and counters).
+    pub fn rig(&self) -> &Rig {
+        &self.rig
+    }
+
+    /// How its ticks went.
+    pub fn stats(&self) -> RunStats {
+        self.stats
+    }
+
+    /// Its log lines so far (state changes, refusals, faults).
+    pub fn events(&self) -> &[RigEvent] {
+        &self.events
+    }
+}
+
+impl sled_can::sim::SimNode for SimRig {
+    fn next_wake(&self) -> Timestamp {
+        self.next
+    }
+
+    fn wake(&mut self, now: Timestamp) -> Result<(), String> {
+        let deadline = self.next.max(now);
+        tick_once(
+            &mut self.rig,
+            self.bus.as_ref(),
+            deadline,
+            &mut self.pending,
+            &mut self.inbox,
+            &mut self.stats,
+            &|| deadline,
+        )
+        .map_err(|e| e.to_string())?;
+        self.events.extend(self.rig.take_events());
+        self.next = deadline + self.rig.tick_period();
+        Ok(())
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 }
 

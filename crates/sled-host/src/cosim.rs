@@ -1,0 +1,290 @@
+//! The deterministic co-simulation of a whole shot: the host's engines (the
+//! receive loop, the control loop, the lockstep simulator) and the rig's
+//! nodes stepped together in one thread on one simulated clock, over the
+//! in-process virtual bus.
+//!
+//! The model is copper-rs's sim mode: the same code as a real shot runs —
+//! [`crate::runner`]'s supervisor, [`Rx`], [`CtlLoop`], [`Lockstep`], the
+//! mock rig's tick — and only what touches the OS differs: there is no OS
+//! timer and no thread per engine. Where the supervisor of a real shot
+//! sleeps, it calls [`HostWorld::advance`], which moves the simulated clock
+//! in order through every event due in that span:
+//!
+//! ```text
+//!   for each instant t, in time order (rig ticks, control ticks, the end):
+//!     clock := t
+//!     every rig node due at t wakes (reads the bus, steps, sends)
+//!     the receive loop drains what the bus delivered by t
+//!     the control loop runs its period if t is on its tick grid,
+//!       and the lockstep simulator takes what it handed over
+//! ```
+//!
+//! The bus itself ([`Vbus::in_process`]) arbitrates by identifier and
+//! delivers each frame at the end of its bit time on the simulated clock,
+//! so latencies, bus load and the order of frames are those of a real bus.
+//! Nothing here reads the OS clock or sleeps: a shot gives the same record,
+//! to the bit, on a quiet and on a loaded machine, as fast as it computes.
+//! The recorder's writer still runs on its own thread (file I/O only); in a
+//! co-simulated shot every producer waits for room instead of dropping, so
+//! a slow disk slows the simulation and never changes its result.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use sled_can::clock::{Clock, ManualClock, Timestamp};
+use sled_can::sim::SimNode;
+use sled_can::vbus::{BusConfig, Vbus};
+use sled_can::{OpenOptions, Transport};
+
+use crate::ctl::{CtlIo, CtlLoop, CtlReport, TickGrid};
+use crate::error::Result;
+use crate::lockstep::{Lockstep, LockstepSummary};
+use crate::msg::SimInput;
+use crate::rt::{RtGrant, Wake};
+use crate::rx::{Rx, RxSummary};
+
+/// The bus name a co-simulated shot reports (its record's bus topic).
+pub const BUS_NAME: &str = "vbus:cosim";
+
+/// Where the simulated clock starts: far from zero (no shot time goes
+/// negative) and 0.4 ms off the control loop's 1 ms grid, so the rig's
+/// ticks fall between the host's, as two free-running boards' would.
+pub const CLOCK_START_NS: u64 = 1_000_000_000_000 + 400_000;
+
+/// The world of a co-simulation: its clock, its bus and the rig's nodes.
+/// The host's side joins it for one shot at a time ([`crate::runner::run_shot_cosim`]).
+#[derive(Debug)]
+pub struct CoSim {
+    clock: Arc<ManualClock>,
+    bus: Arc<Vbus>,
+    nodes: Vec<Box<dyn SimNode>>,
+    /// Nodes that ended with an error, and why (they are woken no more).
+    ended: Vec<Option<String>>,
+}
+
+impl CoSim {
+    /// An empty world on a bus of `config`, its clock at [`CLOCK_START_NS`].
+    pub fn new(config: BusConfig) -> Result<CoSim> {
+        let clock = Arc::new(ManualClock::new(Timestamp::from_nanos(CLOCK_START_NS)));
+        let bus = Vbus::in_process(config, clock.clone())?;
+        Ok(CoSim {
+            clock,
+            bus,
+            nodes: Vec::new(),
+            ended: Vec::new(),
+        })
+    }
+
+    /// The simulated clock.
+    pub fn clock(&self) -> Arc<dyn Clock> {
+        self.clock.clone()
+    }
+
+    /// Its reading, ns.
+    pub fn now_ns(&self) -> u64 {
+        self.clock.now().as_nanos()
+    }
+
+    /// The bus (to inject bus faults from a test).
+    pub fn bus(&self) -> &Arc<Vbus> {
+        &self.bus
+    }
+
+    /// A new member of the bus.
+    pub fn join(&self) -> Result<Box<dyn Transport>> {
+        Ok(Box::new(self.bus.join(OpenOptions::default())?))
+    }
+
+    /// Adds a node; it is woken from its [`SimNode::next_wake`] on.
+    pub fn add_node(&mut self, node: Box<dyn SimNode>) {
+        self.nodes.push(node);
+        self.ended.push(None);
+    }
+
+    /// The nodes, in the order they were added.
+    pub fn nodes(&self) -> &[Box<dyn SimNode>] {
+        &self.nodes
+    }
+
+    /// Why a node ended, for each node that did.
+    pub fn node_errors(&self) -> impl Iterator<Item = &str> {
+        self.ended.iter().flatten().map(String::as_str)
+    }
+
+    /// The earliest wake-up any live node asks for.
+    fn next_node_wake(&self) -> Option<u64> {
+        self.nodes
+            .iter()
+            .zip(&self.ended)
+            .filter(|(_, e)| e.is_none())
+            .map(|(n, _)| n.next_wake().as_nanos())
+            .min()
+    }
+
+    /// Moves the clock to `t_ns` (never back) and wakes every node due.
+    fn wake_nodes_at(&mut self, t_ns: u64) {
+        if t_ns > self.now_ns() {
+            self.clock.set(Timestamp::from_nanos(t_ns));
+        }
+        for (node, ended) in self.nodes.iter_mut().zip(self.ended.iter_mut()) {
+            if ended.is_some() {
+                continue;
+            }
+            // A node that asks for a time already past is woken now, once.
+            if node.next_wake().as_nanos() <= t_ns
+                && let Err(e) = node.wake(Timestamp::from_nanos(t_ns))
+            {
+                *ended = Some(e);
+            }
+        }
+    }
+
+    /// Advances a world with no host in it (a test's rig on its own).
+    pub fn run_for(&mut self, d: Duration) {
+        let until = self.now_ns() + d.as_nanos() as u64;
+        while let Some(t) = self.next_node_wake().filter(|t| *t <= until) {
+            self.wake_nodes_at(t);
+        }
+        self.wake_nodes_at(until);
+    }
+}
+
+/// The host's engines of one shot on a [`CoSim`]: what the threads of a
+/// real shot run, stepped by [`HostWorld::advance`].
+pub struct HostWorld<'w> {
+    world: &'w mut CoSim,
+    rx: Option<Rx>,
+    rx_sum: Option<RxSummary>,
+    ctl: Option<(CtlLoop, CtlIo)>,
+    ctl_report: Option<CtlReport>,
+    lockstep: Option<(Lockstep, rtrb::Consumer<SimInput>)>,
+    grid: TickGrid,
+    /// The next control tick, counted like the OS timer's (1 at one period
+    /// after the grid's start).
+    next_tick: u64,
+}
+
+impl std::fmt::Debug for HostWorld<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HostWorld")
+            .field("now_ns", &self.world.now_ns())
+            .field("next_tick", &self.next_tick)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'w> HostWorld<'w> {
+    pub fn new(
+        world: &'w mut CoSim,
+        rx: Rx,
+        ctl: (CtlLoop, CtlIo),
+        lockstep: (Lockstep, rtrb::Consumer<SimInput>),
+        grid: TickGrid,
+    ) -> Self {
+        HostWorld {
+            world,
+            rx: Some(rx),
+            rx_sum: None,
+            ctl: Some(ctl),
+            ctl_report: None,
+            lockstep: Some(lockstep),
+            grid,
+            next_tick: 1,
+        }
+    }
+
+    /// The simulated clock's reading, ns.
+    pub fn now_ns(&self) -> u64 {
+        self.world.now_ns()
+    }
+
+    fn next_ctl_ns(&self) -> Option<u64> {
+        self.ctl
+            .as_ref()
+            .map(|_| self.grid.start_ns + self.next_tick * self.grid.period_ns)
+    }
+
+    /// Runs every event of the next `d` of simulated time, in order (the
+    /// module's doc), and leaves the clock at its end.
+    pub fn advance(&mut self, d: Duration) {
+        let until = self.now_ns() + d.as_nanos() as u64;
+        loop {
+            let next = [self.world.next_node_wake(), self.next_ctl_ns()]
+                .into_iter()
+                .flatten()
+                .filter(|t| *t <= until)
+                .min();
+            let Some(t) = next else { break };
+            self.step_at(t);
+        }
+        self.step_at(until);
+    }
+
+    fn step_at(&mut self, t_ns: u64) {
+        self.world.wake_nodes_at(t_ns);
+        self.drain_rx();
+        if self.next_ctl_ns().is_some_and(|due| due <= t_ns) {
+            let deadline_ns = self.grid.start_ns + self.next_tick * self.grid.period_ns;
+            let wake = Wake {
+                tick: self.next_tick,
+                deadline_ns,
+                woke_ns: deadline_ns,
+                missed: 0,
+            };
+            self.next_tick += 1;
+            if let Some((lp, io)) = self.ctl.as_mut() {
+                let now = self.world.now_ns();
+                if !lp.period(io, &wake, || now) {
+                    self.end_ctl();
+                }
+            }
+            if let Some((sim, input)) = self.lockstep.as_mut() {
+                sim.drain(input);
+            }
+        }
+    }
+
+    fn drain_rx(&mut self) {
+        if let Some(rx) = self.rx.as_mut()
+            && !rx.drain_now()
+            && let Some(rx) = self.rx.take()
+        {
+            self.rx_sum = Some(rx.finish());
+        }
+    }
+
+    fn end_ctl(&mut self) {
+        if let Some((lp, _io)) = self.ctl.take() {
+            self.ctl_report = Some(lp.report(RtGrant::default()));
+        }
+    }
+
+    /// Ends the shot's engines (the control loop first, on a Stop the
+    /// caller latched, then the receive loop and the simulator) and
+    /// returns their reports, as the joins of a real shot do.
+    pub fn finish(&mut self) -> (Option<CtlReport>, RxSummary, LockstepSummary) {
+        // The control loop sees the latched Stop on its next tick.
+        for _ in 0..4 {
+            if self.ctl.is_none() {
+                break;
+            }
+            self.advance(Duration::from_nanos(self.grid.period_ns));
+        }
+        self.end_ctl();
+        let rx_sum = match self.rx.take() {
+            Some(mut rx) => {
+                rx.drain_now();
+                rx.finish()
+            }
+            None => self.rx_sum.take().unwrap_or_default(),
+        };
+        let sim_sum = match self.lockstep.take() {
+            Some((mut sim, mut input)) => {
+                sim.drain(&mut input);
+                sim.finish()
+            }
+            None => LockstepSummary::default(),
+        };
+        (self.ctl_report.take(), rx_sum, sim_sum)
+    }
+}
