@@ -23,7 +23,8 @@ use crate::error::{HostError, Result};
 use crate::ilc::{self, ErrorNorms};
 use crate::learned::{self, FORMAT, Learned, ShotNorms};
 use crate::plan::Plan;
-use crate::runner::{Observer, Outcome, RunOptions, ShotResult, run_shot};
+use crate::cosim::CoSim;
+use crate::runner::{Observer, Outcome, RunOptions, ShotResult, run_shot, run_shot_cosim};
 
 const G: f64 = 9.80665;
 
@@ -170,11 +171,39 @@ pub fn next_command(
 /// `learned_path` is where the learned command is kept (its current content,
 /// if any, is where tuning starts).
 pub fn tune(
-    mut plan_for: impl FnMut(Option<(Learned, PathBuf)>) -> Result<Plan>,
+    plan_for: impl FnMut(Option<(Learned, PathBuf)>) -> Result<Plan>,
     learned_path: PathBuf,
     run: &RunOptions,
     opts: &TuneOptions,
     obs: &mut dyn TuneObserver,
+) -> Result<TuneResult> {
+    tune_with(plan_for, learned_path, opts, obs, |plan, obs| {
+        run_shot(plan, run, obs)
+    })
+}
+
+/// [`tune`] with every shot on the deterministic co-simulation `world`
+/// ([`crate::cosim`]): the same learning, shot after shot on the same rig,
+/// in virtual time.
+pub fn tune_cosim(
+    plan_for: impl FnMut(Option<(Learned, PathBuf)>) -> Result<Plan>,
+    learned_path: PathBuf,
+    run: &RunOptions,
+    opts: &TuneOptions,
+    world: &mut CoSim,
+    obs: &mut dyn TuneObserver,
+) -> Result<TuneResult> {
+    tune_with(plan_for, learned_path, opts, obs, |plan, obs| {
+        run_shot_cosim(plan, run, world, obs)
+    })
+}
+
+fn tune_with(
+    mut plan_for: impl FnMut(Option<(Learned, PathBuf)>) -> Result<Plan>,
+    learned_path: PathBuf,
+    opts: &TuneOptions,
+    obs: &mut dyn TuneObserver,
+    mut shoot: impl FnMut(&Plan, &mut dyn Observer) -> Result<ShotResult>,
 ) -> Result<TuneResult> {
     let mut current = Learned::load(&learned_path)?;
     let mut shots: Vec<TuneShot> = Vec::new();
@@ -183,7 +212,7 @@ pub fn tune(
     for shot in 1..=opts.shots.max(1) {
         let plan = plan_for(current.clone().map(|l| (l, learned_path.clone())))?;
         let flew_learned = plan.learned.is_some();
-        let result = run_shot(&plan, run, &mut *obs)?;
+        let result = shoot(&plan, &mut *obs)?;
         let dt = plan.period_ns as f64 * 1e-9;
         let n = plan.command_mps2.len();
         let reference = &plan.profile.trajectory.accel_mps2;

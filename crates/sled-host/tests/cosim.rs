@@ -171,3 +171,196 @@ fn the_same_seed_gives_the_same_shot_to_the_bit() {
     };
     assert_eq!(belt(&a), belt(&b));
 }
+
+/// Everything a recorded shot must hold, whoever flew it.
+#[test]
+fn the_record_of_a_shot_holds_every_topic_attachment_and_state() {
+    let (r, _dir, _) = shot(2, &[]);
+    assert_eq!(r.outcome, Outcome::Completed, "{:?}", r.warnings);
+    let plan = plan();
+    let rec = Record::open(r.record.as_ref().unwrap()).unwrap();
+    for name in ["sled_accel", "sled_velocity", "sled_position"] {
+        assert!(rec.series(name).unwrap().values.len() > 1000, "{name}");
+    }
+    for topic in [
+        "/command/profile",
+        "/command/setpoint",
+        "/control/timing",
+        "/sim/prediction/design",
+        "/sim/lockstep/design",
+    ] {
+        let g = rec.group_series(topic).unwrap();
+        assert!(g[0].values.len() > 100, "{topic}: {} rows", g[0].values.len());
+    }
+    // The lockstep simulation ran through the pulse.
+    let lock = rec.group_series("/sim/lockstep/design").unwrap();
+    let end = *lock[0].time_s.last().unwrap();
+    assert!(end > 0.9 * plan.sim_end_s(), "lockstep ends at {end} s");
+    assert!(!rec.can_frames(None).is_empty());
+    // Pre-shot samples at negative times, the shot after zero.
+    let belt = rec.series("belt_load").unwrap();
+    assert!(belt.time_s[0] < 0.0 && *belt.time_s.last().unwrap() > 1.0);
+    for a in ["rig.toml", "test.toml", "seat.toml", "sled.dbc"] {
+        assert!(rec.attachment(a).is_some(), "{a}");
+    }
+    for m in [
+        "sledctl.preshot",
+        "sledctl.realtime",
+        "sledctl.profile",
+        "sledctl.timesync",
+        "sledctl.scenario",
+    ] {
+        assert!(rec.metadata(m).is_some(), "{m}");
+    }
+    let states: Vec<String> = rec
+        .state_transitions()
+        .iter()
+        .map(|s| s.to.clone())
+        .collect();
+    for s in ["Idle", "Armed", "Firing", "Braking", "Safe"] {
+        assert!(states.iter().any(|x| x == s), "{states:?}");
+    }
+    let belt_peak = r.peaks.iter().find(|p| p.channel == "belt_load").unwrap();
+    assert!(belt_peak.measured.unwrap() > 1000.0, "{belt_peak:?}");
+    assert!(belt_peak.prediction.unwrap() > 1000.0);
+    assert!(r.acceptance.as_ref().is_some_and(|v| v.passed));
+    assert!(r.sled_peak_accel_g.unwrap() > 15.0);
+}
+
+/// An observer that does not implement `confirm` must not fire: without
+/// `--yes` the shot is declined before anything touches the bus or the disk.
+#[test]
+fn an_observer_that_does_not_ask_declines_the_shot() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut w = world(3, &[]);
+    let mut opts = options(dir.path());
+    opts.yes = false;
+    let r = run_shot_cosim(&plan(), &opts, &mut w, &mut Quiet).unwrap();
+    assert_eq!(r.outcome, Outcome::Declined, "{r:#?}");
+    assert!(r.record.is_none());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    // Not a frame from the host: the rig never heard an arm.
+    assert_eq!(sim_rig(&w).stats().frames_received, 0);
+}
+
+fn aborted_with(faults: &[&str]) -> (String, ShotResult, CoSim) {
+    let (r, _dir, w) = shot(4, faults);
+    let Outcome::Aborted { reason } = &r.outcome else {
+        panic!("expected an abort: {r:#?}");
+    };
+    let rec = Record::open(r.record.as_ref().unwrap()).unwrap();
+    assert!(matches!(rec.ending(), Ending::Aborted { .. }));
+    (reason.clone(), r, w)
+}
+
+#[test]
+fn an_open_interlock_blocks_arming() {
+    let (why, r, w) = aborted_with(&["interlock:open=door"]);
+    assert!(why.contains("interlock open: door"), "{why}");
+    assert!(r.acceptance.is_none(), "never fired");
+    assert_ne!(sim_rig(&w).rig().sled().state().to_string(), "Firing");
+}
+
+#[test]
+fn a_stuck_belt_load_cell_fails_the_preshot_check() {
+    let (why, r, _) = aborted_with(&["belt_load:stuck"]);
+    // A constant reading fails the pre-shot check already.
+    assert!(why.contains("belt_load"), "{why}");
+    assert!(
+        r.preshot
+            .iter()
+            .any(|z| z.channel == "belt_load" && z.failure.is_some()),
+        "{why}: {:#?}",
+        r.preshot
+    );
+}
+
+#[test]
+fn a_silent_daq_node_aborts_with_heartbeat_lost_and_the_sled_goes_safe() {
+    let (why, r, w) = aborted_with(&["seat_daq:silent@0.1s"]);
+    assert!(why.contains("heartbeat lost: seat_daq"), "{why}");
+    assert_eq!(
+        r.safe_confirmation.as_deref(),
+        Some("the sled confirmed Safe")
+    );
+    assert_eq!(sim_rig(&w).rig().sled().state().to_string(), "Safe");
+}
+
+struct NoTuneView;
+impl sled_host::runner::Observer for NoTuneView {}
+impl sled_host::tune::TuneObserver for NoTuneView {}
+
+#[test]
+fn tuning_brings_the_pulse_inside_its_rule_and_a_later_plan_flies_it() {
+    use sled_host::learned::Learned;
+    use sled_host::tune::{TuneOptions, tune_cosim};
+    // A rig whose sled gives 85 % of the thrust the host expects and
+    // follows its valve 6 ms late: the profiler's command alone misses
+    // the tracking tolerances.
+    let mut w = {
+        let rig = builtin::mock_rig().unwrap();
+        let mut cfg = MockConfig::resolve(
+            &rig,
+            ".".as_ref(),
+            &Overrides {
+                seed: Some(5),
+                bus: Some(sled_host::cosim::BUS_NAME.into()),
+                faults: Vec::new(),
+                test_seat: None,
+            },
+        )
+        .unwrap();
+        cfg.plant.thrust_efficiency = 0.85;
+        cfg.plant.valve_delay_s = 0.006;
+        let mut w = CoSim::new(BusConfig::default()).unwrap();
+        let bus = w.join().unwrap();
+        w.add_node(Box::new(SimRig::new(cfg, bus, w.clock().now()).unwrap()));
+        w
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut opts = options(dir.path());
+    opts.record_id = None; // one record per shot
+    let first = plan();
+    let key = sled_host::learned::key(&first.req.rig.name, &first.req.test.id, first.base_crc);
+    let path = sled_host::learned::path(dir.path(), &key);
+    let build = |learned: Option<(Learned, std::path::PathBuf)>| {
+        let mut p = plan();
+        if learned.is_some() {
+            let mut req = p.req.clone();
+            req.learned = learned;
+            p = Plan::build(req)?;
+        }
+        Ok(p)
+    };
+    let r = tune_cosim(
+        build,
+        path.clone(),
+        &opts,
+        &TuneOptions::default(),
+        &mut w,
+        &mut NoTuneView,
+    )
+    .unwrap();
+    let errors: Vec<f64> = r.shots.iter().map(|s| s.rms_error_g).collect();
+    assert!(
+        r.converged,
+        "{:?} {:?} {errors:?}",
+        r.stopped,
+        r.shots
+            .iter()
+            .map(|s| (&s.result.outcome, &s.result.acceptance))
+            .collect::<Vec<_>>()
+    );
+    assert!(r.shots.len() <= 5 && r.shots.len() >= 2, "{errors:?}");
+    assert!(!r.shots[0].accepted);
+    assert!(errors.last().unwrap() < &(0.8 * errors[0]), "{errors:?}");
+    for s in &r.shots {
+        assert!(s.result.record.as_ref().unwrap().exists());
+    }
+    let l = Learned::load(&path).unwrap().unwrap();
+    assert!(l.converged && l.shots as usize == r.shots.len());
+    let mut req = plan().req;
+    req.learned = Some((l, path));
+    let later = Plan::build(req).unwrap();
+    assert!(later.learned.is_some(), "{:?}", later.warnings);
+}
