@@ -60,6 +60,8 @@ pub struct CoSim {
     nodes: Vec<Box<dyn SimNode>>,
     /// Nodes that ended with an error, and why (they are woken no more).
     ended: Vec<Option<String>>,
+    /// A stall of the host's control loop (start after the fire, length).
+    control_stall: Option<(Duration, Duration)>,
 }
 
 impl CoSim {
@@ -72,6 +74,7 @@ impl CoSim {
             bus,
             nodes: Vec::new(),
             ended: Vec::new(),
+            control_stall: None,
         })
     }
 
@@ -99,6 +102,15 @@ impl CoSim {
     pub fn add_node(&mut self, node: Box<dyn SimNode>) {
         self.nodes.push(node);
         self.ended.push(None);
+    }
+
+    /// Stalls the host's control loop for `length`, starting `after` the
+    /// fire (a fault-matrix row: the thread descheduled, or the machine
+    /// paused): its ticks in that span do not run, and the first after it
+    /// runs late and counts the ones it missed, as the OS timer's would.
+    /// The receive loop and the rig go on.
+    pub fn stall_control_after_fire(&mut self, after: Duration, length: Duration) {
+        self.control_stall = Some((after, length));
     }
 
     /// The nodes, in the order they were added.
@@ -162,6 +174,8 @@ pub struct HostWorld<'w> {
     /// The next control tick, counted like the OS timer's (1 at one period
     /// after the grid's start).
     next_tick: u64,
+    /// A wake-up that runs late (after a control stall), when it is due.
+    late_wake: Option<Wake>,
 }
 
 impl std::fmt::Debug for HostWorld<'_> {
@@ -190,6 +204,7 @@ impl<'w> HostWorld<'w> {
             lockstep: Some(lockstep),
             grid,
             next_tick: 1,
+            late_wake: None,
         }
     }
 
@@ -199,9 +214,11 @@ impl<'w> HostWorld<'w> {
     }
 
     fn next_ctl_ns(&self) -> Option<u64> {
-        self.ctl
-            .as_ref()
-            .map(|_| self.grid.start_ns + self.next_tick * self.grid.period_ns)
+        self.ctl.as_ref()?;
+        Some(match self.late_wake {
+            Some(w) => w.woke_ns,
+            None => self.grid.start_ns + self.next_tick * self.grid.period_ns,
+        })
     }
 
     /// Runs every event of the next `d` of simulated time, in order (the
@@ -224,14 +241,36 @@ impl<'w> HostWorld<'w> {
         self.world.wake_nodes_at(t_ns);
         self.drain_rx();
         if self.next_ctl_ns().is_some_and(|due| due <= t_ns) {
-            let deadline_ns = self.grid.start_ns + self.next_tick * self.grid.period_ns;
-            let wake = Wake {
-                tick: self.next_tick,
-                deadline_ns,
-                woke_ns: deadline_ns,
-                missed: 0,
+            let wake = match self.late_wake.take() {
+                Some(w) => w,
+                None => {
+                    let period = self.grid.period_ns;
+                    let deadline_ns = self.grid.start_ns + self.next_tick * period;
+                    if let Some((from, to)) = self.stall_window()
+                        && (from..to).contains(&deadline_ns)
+                    {
+                        // Stalled: the thread wakes at the stall's end, late
+                        // for the last tick due by then, past the ones
+                        // before it (as `Periodic::wait` counts them).
+                        let missed = (to - deadline_ns) / period;
+                        self.late_wake = Some(Wake {
+                            tick: self.next_tick + missed,
+                            deadline_ns: deadline_ns + missed * period,
+                            woke_ns: to,
+                            missed,
+                        });
+                        self.next_tick += missed + 1;
+                        return;
+                    }
+                    self.next_tick += 1;
+                    Wake {
+                        tick: self.next_tick - 1,
+                        deadline_ns,
+                        woke_ns: deadline_ns,
+                        missed: 0,
+                    }
+                }
             };
-            self.next_tick += 1;
             if let Some((lp, io)) = self.ctl.as_mut() {
                 let now = self.world.now_ns();
                 if !lp.period(io, &wake, || now) {
@@ -241,6 +280,19 @@ impl<'w> HostWorld<'w> {
             if let Some((sim, input)) = self.lockstep.as_mut() {
                 sim.drain(input);
             }
+        }
+    }
+
+    /// The control stall's span on the clock, once the fire is known.
+    fn stall_window(&self) -> Option<(u64, u64)> {
+        let (after, length) = self.world.control_stall?;
+        let (lp, _) = self.ctl.as_ref()?;
+        match lp.controller().phase() {
+            crate::ctl::Phase::Flying { t0_ns, .. } => {
+                let from = t0_ns + after.as_nanos() as u64;
+                Some((from, from + length.as_nanos() as u64))
+            }
+            _ => None,
         }
     }
 

@@ -1446,19 +1446,38 @@ impl<'p> Shot<'p> {
             return Ok(Vec::new());
         }
         obs.step("starting the DAQ streams");
-        for d in &map.daq {
-            self.send(&HostStateRequest {
-                target: d.kind.target(),
-                request: StateRequestKind::Stream,
-            })?;
-        }
         let settle = (self.opts.preshot_settle_s * 1e9) as u64;
         let n_daq = map.daq.len();
-        self.wait_for(settle.max(500 * MS), obs, |s| {
-            s.daq_beats
+        // The request is repeated, every 100 ms, to each node not yet
+        // streaming: a request frame lost on the bus (CAN has no delivery
+        // guarantee to one receiver) would otherwise block the arm.
+        let until = self.now_ns() + settle.max(500 * MS);
+        loop {
+            let idle: Vec<NodeTarget> = map
+                .daq
                 .iter()
-                .all(|b| b.is_some_and(|(_, b)| b.state == DaqState::Streaming))
-        });
+                .enumerate()
+                .filter(|(i, _)| {
+                    !self.daq_beats[*i].is_some_and(|(_, b)| b.state == DaqState::Streaming)
+                })
+                .map(|(_, d)| d.kind.target())
+                .collect();
+            if idle.is_empty() || self.now_ns() >= until {
+                break;
+            }
+            for target in idle {
+                self.send(&HostStateRequest {
+                    target,
+                    request: StateRequestKind::Stream,
+                })?;
+            }
+            let next = (self.now_ns() + 100 * MS).min(until);
+            self.wait_for(next.saturating_sub(self.now_ns()), obs, |s| {
+                s.daq_beats
+                    .iter()
+                    .all(|b| b.is_some_and(|(_, b)| b.state == DaqState::Streaming))
+            });
+        }
         self.wait_for(settle, obs, |_| false);
         obs.step(&format!(
             "pre-shot checks: zeroing on a quiet window of {:.0} ms",

@@ -1,0 +1,489 @@
+//! The fault matrix of docs/safety.md with the real host: the supervisor and
+//! engines of `sled_host` and the mock rig on the deterministic
+//! co-simulation, a fault injected at a set time after the fire, and the
+//! measured time from the fault to the sled node's Safe. On one simulated
+//! clock, these never flake and give the same figures on every machine.
+//!
+//! A [`Probe`] node sits on the bus like a bus analyser: it sees the host's
+//! `HOST_Fire`, applies its fault a set time later, and notes when the sled
+//! first announces Safe in `SLED_Status`.
+#![allow(clippy::unwrap_used)]
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use sled_can::clock::Timestamp;
+use sled_can::sim::SimNode;
+use sled_can::vbus::{BusConfig, BusFaults, Vbus};
+use sled_can::{Frame, Transport};
+use sled_config::builtin;
+use sled_host::cosim::CoSim;
+use sled_host::plan::{Plan, PlanRequest, Source};
+use sled_host::runner::{Outcome, Quiet, RunOptions, ShotResult, run_shot_cosim};
+use sled_mock::config::TestSeat;
+use sled_mock::runner::SimRig;
+use sled_mock::{MockConfig, Overrides};
+use sled_protocol::CanMessage;
+use sled_protocol::msg::{HostArm, HostFire, SledState, SledStatus};
+use sled_protocol::secoc::RigKey;
+
+fn plan() -> Plan {
+    let catalog = builtin::catalog().unwrap();
+    Plan::build(PlanRequest {
+        rig: builtin::mock_rig().unwrap(),
+        rig_source: Source {
+            name: "rig-config/rigs/mock.toml".into(),
+            text: builtin::file("rig-config/rigs/mock.toml").unwrap().into(),
+        },
+        test: builtin::standard_test().unwrap(),
+        test_source: Source {
+            name: "rig-config/tests/standard.toml".into(),
+            text: builtin::file("rig-config/tests/standard.toml")
+                .unwrap()
+                .into(),
+        },
+        seat: builtin::seat_preset("B").unwrap(),
+        seat_source: None,
+        rule: None,
+        pulse: catalog.resolve("fig17:3").unwrap(),
+        learned: None,
+        arm_window_s: None,
+    })
+    .unwrap()
+}
+
+/// What a probe does to the world once, `after` the fire.
+type Act = Box<dyn FnMut(&Vbus, &mut dyn Transport, &Seen) + Send>;
+
+/// What a probe saw, shared with the test.
+#[derive(Debug, Default, Clone)]
+struct Seen {
+    fire_ns: Option<u64>,
+    fault_ns: Option<u64>,
+    safe_ns: Option<u64>,
+    /// HOST_Fire and HOST_Arm frames seen on the wire (the host's and any
+    /// other sender's).
+    fires: Vec<Frame>,
+    arms: Vec<Frame>,
+    /// The sled's Firing announcements (rising edges).
+    firing_edges: u32,
+    last_state: Option<SledState>,
+}
+
+struct Probe {
+    bus: Arc<Vbus>,
+    member: Box<dyn Transport>,
+    next: Timestamp,
+    after: Duration,
+    /// Acts again every `repeat` after the first (a rogue host's retries).
+    repeat: Option<Duration>,
+    act: Act,
+    seen: Arc<Mutex<Seen>>,
+}
+
+impl std::fmt::Debug for Probe {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Probe").finish_non_exhaustive()
+    }
+}
+
+impl SimNode for Probe {
+    fn next_wake(&self) -> Timestamp {
+        self.next
+    }
+
+    fn wake(&mut self, now: Timestamp) -> Result<(), String> {
+        let t = now.as_nanos();
+        let mut seen = self.seen.lock().unwrap();
+        while let Ok(Some(r)) = self.member.try_recv() {
+            let f = r.frame;
+            if f.id() == HostFire::ID {
+                seen.fires.push(f.clone());
+                seen.fire_ns.get_or_insert(r.timestamp.as_nanos());
+            } else if f.id() == HostArm::ID {
+                seen.arms.push(f.clone());
+            } else if f.id() == SledStatus::ID
+                && let Ok(st) = SledStatus::from_frame(&f)
+            {
+                if st.state == SledState::Firing && seen.last_state != Some(SledState::Firing) {
+                    seen.firing_edges += 1;
+                }
+                if st.state == SledState::Safe && seen.fire_ns.is_some() {
+                    seen.safe_ns.get_or_insert(r.timestamp.as_nanos());
+                }
+                seen.last_state = Some(st.state);
+            }
+        }
+        let due = match (seen.fire_ns, seen.fault_ns, self.repeat) {
+            (Some(fire), None, _) => t >= fire + self.after.as_nanos() as u64,
+            (Some(_), Some(last), Some(every)) => t >= last + every.as_nanos() as u64,
+            _ => false,
+        };
+        if due {
+            if seen.fault_ns.is_none() {
+                seen.fault_ns = Some(t);
+            } else {
+                seen.fault_ns = Some(t.max(seen.fault_ns.unwrap_or(0)));
+            }
+            let snapshot = seen.clone();
+            drop(seen);
+            (self.act)(&self.bus, self.member.as_mut(), &snapshot);
+        }
+        self.next = Timestamp::from_nanos(t + 100_000);
+        Ok(())
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+}
+
+/// The rig, wrapped so a test can kill it: once `kill_after` has passed
+/// since the sled first said Firing, it is never woken again (its node
+/// boards lose power: not a frame more, not even a Safe).
+#[derive(Debug)]
+struct Killable {
+    rig: SimRig,
+    kill_after: Option<Duration>,
+    firing_since: Option<u64>,
+    dead: bool,
+}
+
+impl SimNode for Killable {
+    fn next_wake(&self) -> Timestamp {
+        self.rig.next_wake()
+    }
+
+    fn wake(&mut self, now: Timestamp) -> Result<(), String> {
+        let t = now.as_nanos();
+        if let (Some(k), Some(since)) = (self.kill_after, self.firing_since)
+            && t >= since + k.as_nanos() as u64
+        {
+            self.dead = true;
+        }
+        if self.dead {
+            // Dead boards: the time still passes for it, nothing is sent.
+            let _ = now;
+            return Err("killed".into());
+        }
+        self.rig.wake(now)?;
+        if self.firing_since.is_none() && self.rig.rig().sled().state() == SledState::Firing {
+            self.firing_since = Some(t);
+        }
+        Ok(())
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+}
+
+struct Fault {
+    /// Bus faults from before the shot on.
+    from_start: BusFaults,
+    after: Duration,
+    repeat: Option<Duration>,
+    act: Act,
+    kill_rig_after: Option<Duration>,
+}
+
+impl Fault {
+    fn none() -> Fault {
+        Fault {
+            from_start: BusFaults::default(),
+            after: Duration::from_secs(3600),
+            repeat: None,
+            act: Box::new(|_, _, _| {}),
+            kill_rig_after: None,
+        }
+    }
+    fn at(
+        after: Duration,
+        act: impl FnMut(&Vbus, &mut dyn Transport, &Seen) + Send + 'static,
+    ) -> Fault {
+        Fault {
+            after,
+            act: Box::new(act),
+            ..Fault::none()
+        }
+    }
+}
+
+struct Flown {
+    result: ShotResult,
+    seen: Seen,
+    world: CoSim,
+    _dir: tempfile::TempDir,
+}
+
+impl Flown {
+    fn rig(&self) -> &SimRig {
+        &self.world.nodes()[0]
+            .as_any()
+            .downcast_ref::<Killable>()
+            .unwrap()
+            .rig
+    }
+    /// Fault to the sled's first Safe after it, ms.
+    fn time_to_safe_ms(&self) -> f64 {
+        let (f, s) = (self.seen.fault_ns.unwrap(), self.seen.safe_ns.unwrap());
+        (s as f64 - f as f64) * 1e-6
+    }
+    fn abort_reason(&self) -> String {
+        match &self.result.outcome {
+            Outcome::Aborted { reason } => reason.clone(),
+            o => panic!("expected an abort, got {o:?}: {:?}", self.result.warnings),
+        }
+    }
+}
+
+/// Flies the standard test on the mock rig with `fault`; the rig is member
+/// 0 of the bus, the probe member 1, the host's members 2, 3 and 4.
+fn fly(seed: u64, fault: Fault) -> Flown {
+    fly_with(seed, fault, |_| {})
+}
+
+/// [`fly`], with `setup` applied to the world before the shot.
+fn fly_with(seed: u64, fault: Fault, setup: impl FnOnce(&mut CoSim)) -> Flown {
+    let rig = builtin::mock_rig().unwrap();
+    let cfg = MockConfig::resolve(
+        &rig,
+        ".".as_ref(),
+        &Overrides {
+            seed: Some(seed),
+            bus: Some(sled_host::cosim::BUS_NAME.into()),
+            faults: Vec::new(),
+            test_seat: Some(TestSeat {
+                preset: builtin::seat_preset("B").unwrap(),
+                test: builtin::standard_test().unwrap(),
+            }),
+        },
+    )
+    .unwrap();
+    let mut w = CoSim::new(BusConfig::default()).unwrap();
+    w.bus().set_faults(fault.from_start);
+    let member = w.join().unwrap();
+    let sim_rig = SimRig::new(cfg, member, w.clock().now()).unwrap();
+    w.add_node(Box::new(Killable {
+        rig: sim_rig,
+        kill_after: fault.kill_rig_after,
+        firing_since: None,
+        dead: false,
+    }));
+    let seen = Arc::new(Mutex::new(Seen::default()));
+    let probe = Probe {
+        bus: w.bus().clone(),
+        member: w.join().unwrap(),
+        next: w.clock().now(),
+        after: fault.after,
+        repeat: fault.repeat,
+        act: fault.act,
+        seen: seen.clone(),
+    };
+    w.add_node(Box::new(probe));
+    setup(&mut w);
+    let dir = tempfile::tempdir().unwrap();
+    let opts = RunOptions {
+        out_dir: dir.path().to_path_buf(),
+        yes: true,
+        record_id: Some("fault".into()),
+        ..RunOptions::default()
+    };
+    let result = run_shot_cosim(&plan(), &opts, &mut w, &mut Quiet).unwrap();
+    let seen = seen.lock().unwrap().clone();
+    Flown {
+        result,
+        seen,
+        world: w,
+        _dir: dir,
+    }
+}
+
+const HOST_MEMBERS: [usize; 3] = [2, 3, 4];
+
+#[test]
+fn a_clean_bus_completes_and_fires_once() {
+    let f = fly(11, Fault::none());
+    assert_eq!(f.result.outcome, Outcome::Completed, "{:?}", f.result.warnings);
+    assert_eq!(f.seen.firing_edges, 1);
+    assert_eq!(f.seen.fires.len(), 1, "one HOST_Fire on the wire");
+}
+
+#[test]
+fn bus_off_on_the_host_interface_mid_pulse_takes_the_sled_safe_by_its_watchdog() {
+    let f = fly(
+        12,
+        Fault::at(Duration::from_millis(50), |bus, _, _| {
+            for m in HOST_MEMBERS {
+                bus.set_bus_off(m, None).unwrap();
+            }
+        }),
+    );
+    // The host hears nothing more (its controller is off the bus): it
+    // aborts on the sled's silence; the sled stops on its own watchdog.
+    assert!(f.abort_reason().contains("heartbeat lost"), "{}", f.abort_reason());
+    let ms = f.time_to_safe_ms();
+    // The rig's watchdog is 50 ms (rig-config/rigs/mock.toml).
+    // It counts from the last host heartbeat it heard (every 10 ms), so
+    // the sled is safe 40-60 ms after the fault, plus one status period.
+    assert!((35.0..=75.0).contains(&ms), "safe {ms} ms after bus-off");
+    assert_eq!(f.rig().rig().sled().state(), SledState::Safe);
+    eprintln!("bus-off → safe in {ms:.1} ms");
+}
+
+/// Frame loss on the whole bus from the start (one-shot: a lost frame is
+/// lost for every receiver). The bus's loss draws are deterministic, so
+/// each loss rate gives one fixed pattern: at 5 % the pattern takes the
+/// HOST_Fire frame itself, at 6 % it does not.
+fn lossy(loss: f64) -> Flown {
+    let f = fly(
+        13,
+        Fault {
+            from_start: BusFaults {
+                loss,
+                error_rate: 0.0,
+            },
+            ..Fault::none()
+        },
+    );
+    // Whatever a lost frame costs, the sled fires at most once and ends
+    // safe, and the loss is counted where data came in.
+    let state = f.rig().rig().sled().state();
+    assert_eq!(state, SledState::Safe, "sled {state}");
+    assert!(f.seen.firing_edges <= 1);
+    let gaps = f.result.missing_samples.as_ref().unwrap();
+    let sled = gaps.streams.iter().find(|s| s.node == "sled").unwrap();
+    let lost = sled.missing_by_sequence as f64 / (sled.received + sled.missing_by_sequence) as f64;
+    assert!(
+        (0.5 * loss..2.0 * loss).contains(&lost),
+        "sled stream {:.1} % missing at {:.0} % loss",
+        lost * 100.0,
+        loss * 100.0
+    );
+    f
+}
+
+#[test]
+fn frame_loss_is_counted_a_lost_fire_aborts_and_a_lossy_pulse_is_not_accepted() {
+    // 5 %: the fire is lost; the host never repeats a fire (its nonce is
+    // one-use and a late fire would shift t = 0), so the shot is aborted
+    // and the armed sled commanded safe.
+    let f = lossy(0.05);
+    assert!(f.seen.fires.is_empty(), "HOST_Fire was lost for every receiver");
+    assert!(
+        f.abort_reason().contains("did not start firing after HOST_Fire"),
+        "{}",
+        f.abort_reason()
+    );
+    assert_eq!(f.seen.firing_edges, 0);
+    // 6 %: the shot flies and completes; its pulse, with 6 % of its
+    // samples missing, is marked invalid and not accepted.
+    let f = lossy(0.06);
+    assert_eq!(f.result.outcome, Outcome::Completed, "{:?}", f.result.warnings);
+    assert_eq!(f.seen.firing_edges, 1);
+    let verdict = f.result.acceptance.as_ref().unwrap();
+    assert!(!verdict.passed, "{verdict:?}");
+}
+
+#[test]
+fn an_error_frame_burst_of_30_ms_is_ridden_through() {
+    let f = fly(
+        14,
+        Fault {
+            from_start: BusFaults::default(),
+            after: Duration::from_millis(40),
+            repeat: Some(Duration::from_millis(30)),
+            act: Box::new({
+                let mut n = 0;
+                move |bus: &Vbus, _: &mut dyn Transport, _: &Seen| {
+                    // On at the first act, off at the second.
+                    n += 1;
+                    bus.set_faults(BusFaults {
+                        loss: 0.0,
+                        error_rate: if n == 1 { 0.9 } else { 0.0 },
+                    });
+                }
+            }),
+            kill_rig_after: None,
+        },
+    );
+    assert_eq!(f.result.outcome, Outcome::Completed, "{:?}", f.result.warnings);
+    assert!(f.world.bus().stats().error_frames > 10);
+}
+
+#[test]
+fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
+    // A second program on the bus: it replays every HOST_Arm and HOST_Fire
+    // it saw, and sends arms and fires of its own under a wrong key, every
+    // 20 ms from the fire on.
+    let wrong = RigKey::from_bytes([7u8; 16]);
+    let sent = Arc::new(std::sync::atomic::AtomicU32::new(0));
+    let counter = sent.clone();
+    let f = fly(
+        15,
+        Fault {
+            after: Duration::from_millis(1),
+            repeat: Some(Duration::from_millis(20)),
+            act: Box::new(move |_bus: &Vbus, me: &mut dyn Transport, seen: &Seen| {
+                let arm = HostArm::signed(&wrong, 0x92e9_03a9, 0, 30, 0).unwrap();
+                let fire = HostFire::signed(&wrong, 0x92e9_03a9, 1, 0).unwrap();
+                let mut frames = vec![arm.to_frame().unwrap(), fire.to_frame().unwrap()];
+                frames.extend(seen.arms.iter().chain(&seen.fires).cloned());
+                for fr in &frames {
+                    if me.send(fr).is_ok() {
+                        counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                }
+            }),
+            kill_rig_after: None,
+            from_start: BusFaults::default(),
+        },
+    );
+    assert_eq!(f.result.outcome, Outcome::Completed, "{:?}", f.result.warnings);
+    assert_eq!(f.seen.firing_edges, 1, "the sled fired exactly once");
+    let sent = sent.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(sent > 100, "the second host sent {sent} arm and fire frames");
+    let refused = |what: &str| f.rig().events().iter().filter(|e| e.text.contains(what)).count();
+    assert!(refused("refused arm: BadMac") > 10 && refused("refused fire: BadMac") > 10);
+    assert!(refused("refused fire: NotArmed") > 10, "replayed fires after the shot's fire");
+}
+
+#[test]
+fn the_rig_killed_mid_pulse_is_lost_by_the_host_which_says_the_sled_is_unconfirmed() {
+    let f = fly(
+        16,
+        Fault {
+            kill_rig_after: Some(Duration::from_millis(80)),
+            ..Fault::none()
+        },
+    );
+    assert!(
+        f.abort_reason().contains("heartbeat lost: sled"),
+        "{}",
+        f.abort_reason()
+    );
+    let confirmation = f.result.safe_confirmation.clone().unwrap_or_default();
+    assert!(confirmation.starts_with("NO confirmation"), "{confirmation}");
+}
+
+#[test]
+fn a_60_ms_stall_of_the_host_control_loop_mid_pulse_trips_the_sled_watchdog_first() {
+    // The stall starts 100 ms after the fire; the probe's "fault" time is
+    // set to the same instant so the time to safe is measured from it.
+    let mut f = {
+        let mut fault = Fault::at(Duration::from_millis(100), |_, _, _| {});
+        fault.repeat = None;
+        fly_with(17, fault, |w| {
+            w.stall_control_after_fire(Duration::from_millis(100), Duration::from_millis(60));
+        })
+    };
+    // Without heartbeats for 60 ms the sled's own 50 ms watchdog acts
+    // first; the host, back, finds the sled safe and aborts on that.
+    let ms = f.time_to_safe_ms();
+    assert!((40.0..=60.0).contains(&ms), "safe {ms} ms after the stall began");
+    let why = f.abort_reason();
+    assert!(why.contains("sled went safe"), "{why}");
+    let timing = f.result.loop_timing.take().unwrap();
+    assert!(timing.missed >= 50, "{timing:?}");
+    eprintln!("stall → safe in {ms:.1} ms; {why}");
+}
