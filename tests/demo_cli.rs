@@ -1,6 +1,6 @@
-//! `sledctl demo` end to end, as a user runs it: the mock rig in-process on a
-//! private virtual bus, the standard test flown, recorded, simulated and
-//! reported. Then the record is used as a lab uses one later: its report
+//! `sledctl demo` end to end, as a user runs it: the mock rig in-process on
+//! the deterministic co-simulation (virtual time, the default), the standard
+//! test flown, recorded, simulated and reported. Then the record is used as a lab uses one later: its report
 //! opened in a real browser (Figures 9–13 of the shot), and `sledctl replay`
 //! reproducing the lockstep simulation the host recorded during the shot.
 #![allow(clippy::unwrap_used)]
@@ -25,6 +25,9 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
     assert_eq!(v["outcome"], "completed", "{stderr}");
     assert!(v["abort_reason"].is_null());
     assert_eq!(v["acceptance"]["passed"], true, "{}", v["acceptance"]);
+    // In virtual time every control tick is on time.
+    assert_eq!(v["loop_timing"]["overruns"], 0, "{}", v["loop_timing"]);
+    assert_eq!(v["loop_timing"]["lateness_max_us"], 0.0, "{}", v["loop_timing"]);
     // The host's missing-sample counts, one per recorded channel (the sled's three included).
     let gaps = v["missing_samples"]["channels"].as_array().unwrap();
     let sled_limit_pct = sled_config::builtin::mock_rig()

@@ -3,6 +3,12 @@
 //! process listening on the same bus where it needs the bus's own view
 //! (the sled's refusals, its watchdog after the host is killed).
 //!
+//! These are the few shots that must be separate processes in real time:
+//! the full shot, a raw fire with no arm, the host killed and Ctrl-C'd
+//! mid-shot, `tune` from the command line, and a declined run. Every other
+//! abort and fault runs with the same host code on the deterministic
+//! co-simulation (`crates/sled-host/tests/cosim.rs`, `fault_matrix.rs`).
+//!
 //! The shots run one at a time (nextest group `rig-shots`): each has a
 //! 1 kHz SCHED_FIFO control loop and CI has 2 cores. They use a 2 s
 //! countdown (the fastest the sequence fits in on a loaded machine) and
@@ -141,16 +147,6 @@ fn ran(out: std::process::Output) -> Ran {
     }
 }
 
-fn run_with_faults(tag: &str, faults: &[&str]) -> (Ran, tempfile::TempDir) {
-    let bus = unique(tag);
-    let _mock = Mock::start(&bus, &mock_rig(), faults);
-    let dir = tempfile::tempdir().unwrap();
-    let r = ran(run_cmd(&bus, dir.path(), &mock_rig(), &["--no-report"])
-        .output()
-        .unwrap());
-    (r, dir)
-}
-
 fn reason(r: &Ran) -> String {
     r.json["abort_reason"]
         .as_str()
@@ -285,48 +281,6 @@ fn fire_without_arm_is_refused_by_the_sled() {
     assert_eq!(state, SledState::Idle);
 }
 
-#[test]
-fn an_open_interlock_refuses_the_arm() {
-    let (r, _d) = run_with_faults("door", &["interlock:open=door"]);
-    assert_eq!(r.code, Some(2), "{}", r.stderr);
-    assert_eq!(r.json["outcome"], "aborted");
-    assert!(
-        reason(&r).contains("interlock open: door"),
-        "{}",
-        reason(&r)
-    );
-    // Never armed: the record has no Armed state.
-    let rec = record_of(&r);
-    assert!(matches!(rec.ending(), Ending::Aborted { .. }));
-    assert!(!rec.state_transitions().iter().any(|s| s.to == "Armed"));
-}
-
-#[test]
-fn the_arm_window_expires_before_a_late_fire() {
-    let bus = unique("window");
-    let _mock = Mock::start(&bus, &mock_rig(), &[]);
-    let dir = tempfile::tempdir().unwrap();
-    // Armed about 1 s into a 5 s countdown; the window is 2 s.
-    let r = ran(run_cmd(
-        &bus,
-        dir.path(),
-        &mock_rig(),
-        &["--no-report", "--countdown", "5 s", "--arm-window", "2 s"],
-    )
-    .output()
-    .unwrap());
-    assert_eq!(r.code, Some(2), "{}", r.stderr);
-    assert!(reason(&r).contains("arm window expired"), "{}", reason(&r));
-    let rec = record_of(&r);
-    let states: Vec<String> = rec
-        .state_transitions()
-        .iter()
-        .map(|s| s.to.clone())
-        .collect();
-    assert!(states.iter().any(|s| s == "Armed"), "{states:?}");
-    assert!(!states.iter().any(|s| s == "Firing"), "{states:?}");
-}
-
 /// Spawns a run and returns once its stderr says the sled is firing.
 fn run_until_firing(bus: &str, out: &Path) -> (Child, mpsc::Receiver<String>) {
     let mut child = run_cmd(bus, out, &mock_rig(), &["--no-report"])
@@ -410,38 +364,6 @@ fn killing_the_host_mid_shot_lets_the_sled_watchdog_take_it_safe() {
     let belt = rec.series("belt_load").unwrap();
     assert!(belt.values.len() > 100, "{}", belt.values.len());
     assert!(rec.state_transitions().iter().any(|s| s.to == "Armed"));
-}
-
-#[test]
-fn a_silent_daq_node_aborts_with_heartbeat_lost() {
-    let (r, _d) = run_with_faults("silent", &["seat_daq:silent@300ms"]);
-    assert_eq!(r.code, Some(2), "{}", r.stderr);
-    assert!(
-        reason(&r).contains("heartbeat lost: seat_daq"),
-        "{}",
-        reason(&r)
-    );
-    assert_eq!(r.json["safe_confirmation"], "the sled confirmed Safe");
-    assert!(matches!(record_of(&r).ending(), Ending::Aborted { .. }));
-}
-
-#[test]
-fn a_stuck_sensor_aborts_the_shot() {
-    let (r, _d) = run_with_faults("stuck", &["belt_load:stuck@50ms"]);
-    assert_eq!(r.code, Some(2), "{}", r.stderr);
-    let why = reason(&r);
-    assert!(why.contains("stuck") && why.contains("belt_load"), "{why}");
-    assert_eq!(r.json["safe_confirmation"], "the sled confirmed Safe");
-}
-
-#[test]
-fn over_travel_aborts_the_shot() {
-    // A weak brake: the sled runs past its planned travel.
-    let (r, _d) = run_with_faults("travel", &["brake:weak=40%"]);
-    assert_eq!(r.code, Some(2), "{}", r.stderr);
-    let why = reason(&r);
-    assert!(why.contains("over-travel"), "{why}");
-    assert_eq!(r.json["safe_confirmation"], "the sled confirmed Safe");
 }
 
 #[test]

@@ -16,6 +16,10 @@ use sled_mock::{MockConfig, Overrides};
 use sled_record::{Ending, Record, SignalKind};
 
 fn plan() -> Plan {
+    plan_with_window(None)
+}
+
+fn plan_with_window(arm_window_s: Option<f64>) -> Plan {
     let rig = builtin::mock_rig().unwrap();
     let test = builtin::standard_test().unwrap();
     let catalog = builtin::catalog().unwrap();
@@ -38,7 +42,7 @@ fn plan() -> Plan {
         rule: None,
         pulse,
         learned: None,
-        arm_window_s: None,
+        arm_window_s,
     })
     .unwrap()
 }
@@ -284,6 +288,47 @@ fn a_silent_daq_node_aborts_with_heartbeat_lost_and_the_sled_goes_safe() {
         Some("the sled confirmed Safe")
     );
     assert_eq!(sim_rig(&w).rig().sled().state().to_string(), "Safe");
+}
+
+#[test]
+fn a_sensor_that_sticks_mid_pulse_aborts_the_shot_and_the_sled_confirms_safe() {
+    let (why, r, w) = aborted_with(&["belt_load:stuck@50ms"]);
+    assert!(why.contains("stuck") && why.contains("belt_load"), "{why}");
+    assert_eq!(r.safe_confirmation.as_deref(), Some("the sled confirmed Safe"));
+    assert_eq!(sim_rig(&w).rig().sled().state().to_string(), "Safe");
+}
+
+#[test]
+fn a_weak_brake_over_travels_and_aborts_the_shot() {
+    let (why, r, _) = aborted_with(&["brake:weak=40%"]);
+    assert!(why.contains("over-travel"), "{why}");
+    assert_eq!(r.safe_confirmation.as_deref(), Some("the sled confirmed Safe"));
+}
+
+#[test]
+fn the_arm_window_expires_before_a_late_fire() {
+    // Armed about 1 s into a 5 s countdown; the window is 2 s.
+    let dir = tempfile::tempdir().unwrap();
+    let mut w = world(6, &[]);
+    let mut opts = options(dir.path());
+    opts.countdown_s = 5.0;
+    let r = run_shot_cosim(&plan_with_window(Some(2.0)), &opts, &mut w, &mut Quiet).unwrap();
+    let Outcome::Aborted { reason } = &r.outcome else {
+        panic!("expected an abort: {r:#?}");
+    };
+    assert!(reason.contains("arm window expired"), "{reason}");
+    let rec = Record::open(r.record.as_ref().unwrap()).unwrap();
+    let states: Vec<String> = rec
+        .state_transitions()
+        .iter()
+        .map(|s| s.to.clone())
+        .collect();
+    assert!(states.iter().any(|s| s == "Armed"), "{states:?}");
+    assert!(!states.iter().any(|s| s == "Firing"), "{states:?}");
+    // The sled never fired, and is disarmed.
+    let events = sim_rig(&w).events();
+    assert!(!events.iter().any(|e| e.text.contains("fired")), "{events:?}");
+    assert_eq!(sim_rig(&w).rig().sled().state().to_string(), "Idle");
 }
 
 struct NoTuneView;
