@@ -27,7 +27,11 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
     assert_eq!(v["acceptance"]["passed"], true, "{}", v["acceptance"]);
     // In virtual time every control tick is on time.
     assert_eq!(v["loop_timing"]["overruns"], 0, "{}", v["loop_timing"]);
-    assert_eq!(v["loop_timing"]["lateness_max_us"], 0.0, "{}", v["loop_timing"]);
+    assert_eq!(
+        v["loop_timing"]["lateness_max_us"], 0.0,
+        "{}",
+        v["loop_timing"]
+    );
     // The host's missing-sample counts, one per recorded channel (the sled's three included).
     let gaps = v["missing_samples"]["channels"].as_array().unwrap();
     let sled_limit_pct = sled_config::builtin::mock_rig()

@@ -147,13 +147,6 @@ fn ran(out: std::process::Output) -> Ran {
     }
 }
 
-fn reason(r: &Ran) -> String {
-    r.json["abort_reason"]
-        .as_str()
-        .unwrap_or_default()
-        .to_string()
-}
-
 fn record_of(r: &Ran) -> Record {
     let p = r.json["record"]
         .as_str()

@@ -971,7 +971,8 @@ impl CtlLoop {
 
         let work_end = now_ns();
         let streak = self.stats.record(wake, work_end, period);
-        live.overruns.store(self.stats.overruns(), Ordering::Relaxed);
+        live.overruns
+            .store(self.stats.overruns(), Ordering::Relaxed);
         let lateness = wake.lateness_ns();
         if lateness > c.cfg.late_tick_ns {
             live.late_ticks.fetch_add(1, Ordering::Relaxed);

@@ -453,7 +453,12 @@ impl Engines<'_> {
     ) -> (Option<CtlReport>, RxSummary, LockstepSummary) {
         live.latch.request_stop();
         match self {
-            Engines::Threads { ctl, rx, sim, sim_stop } => {
+            Engines::Threads {
+                ctl,
+                rx,
+                sim,
+                sim_stop,
+            } => {
                 sim_stop.store(true, Ordering::Release);
                 let ctl_report = ctl.take().and_then(|h| h.join().ok());
                 let _ = rx_cmd.send(RxCommand::Stop);
@@ -603,12 +608,12 @@ impl<'p> Shot<'p> {
         let (rx_cmd_tx, rx_cmd_rx) = mpsc::channel();
         let (rx_rep_tx, rx_rep_rx) = mpsc::channel();
         let rx_io = RxIo {
-                transport: rx_tx,
-                to_ctl: rx_ctl_p,
-                to_sup: rx_rep_tx,
-                commands: rx_cmd_rx,
-                live: live.clone(),
-                record: Some(RxRecord {
+            transport: rx_tx,
+            to_ctl: rx_ctl_p,
+            to_sup: rx_rep_tx,
+            commands: rx_cmd_rx,
+            live: live.clone(),
+            record: Some(RxRecord {
                 producer: rx_prod,
                 bus,
                 sled: sled_group,
@@ -641,7 +646,12 @@ impl<'p> Shot<'p> {
                 Rx::new(plan.channels.clone(), rx_io),
                 (CtlLoop::new(controller), ctl_io),
                 (
-                    Lockstep::new(plan.stream(), Some(sim_record), plan.sim_end_s(), live.clone()),
+                    Lockstep::new(
+                        plan.stream(),
+                        Some(sim_record),
+                        plan.sim_end_s(),
+                        live.clone(),
+                    ),
                     sim_c,
                 ),
                 grid,
@@ -1119,7 +1129,11 @@ impl<'p> Shot<'p> {
             )
         {
             let text = why.clone();
-            self.step(self.now_ns(), Event::Abort(AbortReason::Sequence { text }), obs);
+            self.step(
+                self.now_ns(),
+                Event::Abort(AbortReason::Sequence { text }),
+                obs,
+            );
             return self.wait_final(obs);
         }
         end
@@ -1458,7 +1472,7 @@ impl<'p> Shot<'p> {
                 .iter()
                 .enumerate()
                 .filter(|(i, _)| {
-                    !self.daq_beats[*i].is_some_and(|(_, b)| b.state == DaqState::Streaming)
+                    self.daq_beats[*i].is_none_or(|(_, b)| b.state != DaqState::Streaming)
                 })
                 .map(|(_, d)| d.kind.target())
                 .collect();

@@ -140,7 +140,10 @@ fn a_whole_shot_completes_in_virtual_time_with_every_channel() {
     // Measured and lockstep belt loads agree as on a real-time shot.
     let belt = r.peaks.iter().find(|p| p.channel == "belt_load").unwrap();
     let (m, s) = (belt.measured.unwrap(), belt.lockstep.unwrap());
-    assert!((m - s).abs() < 0.1 * s.abs(), "belt measured {m}, lockstep {s}");
+    assert!(
+        (m - s).abs() < 0.1 * s.abs(),
+        "belt measured {m}, lockstep {s}"
+    );
 }
 
 #[test]
@@ -171,7 +174,11 @@ fn the_same_seed_gives_the_same_shot_to_the_bit() {
     let belt = |r: &ShotResult| {
         let rec = Record::open(r.record.as_ref().unwrap()).unwrap();
         let s = rec.series("belt_load").unwrap();
-        (s.time_s.iter().map(|t| t.to_bits()).collect::<Vec<_>>(), s.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), rec.can_frames(None).len())
+        (
+            s.time_s.iter().map(|t| t.to_bits()).collect::<Vec<_>>(),
+            s.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            rec.can_frames(None).len(),
+        )
     };
     assert_eq!(belt(&a), belt(&b));
 }
@@ -194,7 +201,11 @@ fn the_record_of_a_shot_holds_every_topic_attachment_and_state() {
         "/sim/lockstep/design",
     ] {
         let g = rec.group_series(topic).unwrap();
-        assert!(g[0].values.len() > 100, "{topic}: {} rows", g[0].values.len());
+        assert!(
+            g[0].values.len() > 100,
+            "{topic}: {} rows",
+            g[0].values.len()
+        );
     }
     // The lockstep simulation ran through the pulse.
     let lock = rec.group_series("/sim/lockstep/design").unwrap();
@@ -294,7 +305,10 @@ fn a_silent_daq_node_aborts_with_heartbeat_lost_and_the_sled_goes_safe() {
 fn a_sensor_that_sticks_mid_pulse_aborts_the_shot_and_the_sled_confirms_safe() {
     let (why, r, w) = aborted_with(&["belt_load:stuck@50ms"]);
     assert!(why.contains("stuck") && why.contains("belt_load"), "{why}");
-    assert_eq!(r.safe_confirmation.as_deref(), Some("the sled confirmed Safe"));
+    assert_eq!(
+        r.safe_confirmation.as_deref(),
+        Some("the sled confirmed Safe")
+    );
     assert_eq!(sim_rig(&w).rig().sled().state().to_string(), "Safe");
 }
 
@@ -302,7 +316,10 @@ fn a_sensor_that_sticks_mid_pulse_aborts_the_shot_and_the_sled_confirms_safe() {
 fn a_weak_brake_over_travels_and_aborts_the_shot() {
     let (why, r, _) = aborted_with(&["brake:weak=40%"]);
     assert!(why.contains("over-travel"), "{why}");
-    assert_eq!(r.safe_confirmation.as_deref(), Some("the sled confirmed Safe"));
+    assert_eq!(
+        r.safe_confirmation.as_deref(),
+        Some("the sled confirmed Safe")
+    );
 }
 
 #[test]
@@ -327,7 +344,10 @@ fn the_arm_window_expires_before_a_late_fire() {
     assert!(!states.iter().any(|s| s == "Firing"), "{states:?}");
     // The sled never fired, and is disarmed.
     let events = sim_rig(&w).events();
-    assert!(!events.iter().any(|e| e.text.contains("fired")), "{events:?}");
+    assert!(
+        !events.iter().any(|e| e.text.contains("fired")),
+        "{events:?}"
+    );
     assert_eq!(sim_rig(&w).rig().sled().state().to_string(), "Idle");
 }
 

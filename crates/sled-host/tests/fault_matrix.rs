@@ -98,10 +98,10 @@ impl SimNode for Probe {
         while let Ok(Some(r)) = self.member.try_recv() {
             let f = r.frame;
             if f.id() == HostFire::ID {
-                seen.fires.push(f.clone());
+                seen.fires.push(f);
                 seen.fire_ns.get_or_insert(r.timestamp.as_nanos());
             } else if f.id() == HostArm::ID {
-                seen.arms.push(f.clone());
+                seen.arms.push(f);
             } else if f.id() == SledStatus::ID
                 && let Ok(st) = SledStatus::from_frame(&f)
             {
@@ -304,7 +304,12 @@ const HOST_MEMBERS: [usize; 3] = [2, 3, 4];
 #[test]
 fn a_clean_bus_completes_and_fires_once() {
     let f = fly(11, Fault::none());
-    assert_eq!(f.result.outcome, Outcome::Completed, "{:?}", f.result.warnings);
+    assert_eq!(
+        f.result.outcome,
+        Outcome::Completed,
+        "{:?}",
+        f.result.warnings
+    );
     assert_eq!(f.seen.firing_edges, 1);
     assert_eq!(f.seen.fires.len(), 1, "one HOST_Fire on the wire");
 }
@@ -321,7 +326,11 @@ fn bus_off_on_the_host_interface_mid_pulse_takes_the_sled_safe_by_its_watchdog()
     );
     // The host hears nothing more (its controller is off the bus): it
     // aborts on the sled's silence; the sled stops on its own watchdog.
-    assert!(f.abort_reason().contains("heartbeat lost"), "{}", f.abort_reason());
+    assert!(
+        f.abort_reason().contains("heartbeat lost"),
+        "{}",
+        f.abort_reason()
+    );
     let ms = f.time_to_safe_ms();
     // The rig's watchdog is 50 ms (rig-config/rigs/mock.toml).
     // It counts from the last host heartbeat it heard (every 10 ms), so
@@ -369,9 +378,13 @@ fn frame_loss_is_counted_a_lost_fire_aborts_and_a_lossy_pulse_is_not_accepted() 
     // one-use and a late fire would shift t = 0), so the shot is aborted
     // and the armed sled commanded safe.
     let f = lossy(0.05);
-    assert!(f.seen.fires.is_empty(), "HOST_Fire was lost for every receiver");
     assert!(
-        f.abort_reason().contains("did not start firing after HOST_Fire"),
+        f.seen.fires.is_empty(),
+        "HOST_Fire was lost for every receiver"
+    );
+    assert!(
+        f.abort_reason()
+            .contains("did not start firing after HOST_Fire"),
         "{}",
         f.abort_reason()
     );
@@ -379,7 +392,12 @@ fn frame_loss_is_counted_a_lost_fire_aborts_and_a_lossy_pulse_is_not_accepted() 
     // 6 %: the shot flies and completes; its pulse, with 6 % of its
     // samples missing, is marked invalid and not accepted.
     let f = lossy(0.06);
-    assert_eq!(f.result.outcome, Outcome::Completed, "{:?}", f.result.warnings);
+    assert_eq!(
+        f.result.outcome,
+        Outcome::Completed,
+        "{:?}",
+        f.result.warnings
+    );
     assert_eq!(f.seen.firing_edges, 1);
     let verdict = f.result.acceptance.as_ref().unwrap();
     assert!(!verdict.passed, "{verdict:?}");
@@ -407,7 +425,12 @@ fn an_error_frame_burst_of_30_ms_is_ridden_through() {
             kill_rig_after: None,
         },
     );
-    assert_eq!(f.result.outcome, Outcome::Completed, "{:?}", f.result.warnings);
+    assert_eq!(
+        f.result.outcome,
+        Outcome::Completed,
+        "{:?}",
+        f.result.warnings
+    );
     assert!(f.world.bus().stats().error_frames > 10);
 }
 
@@ -428,7 +451,7 @@ fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
                 let arm = HostArm::signed(&wrong, 0x92e9_03a9, 0, 30, 0).unwrap();
                 let fire = HostFire::signed(&wrong, 0x92e9_03a9, 1, 0).unwrap();
                 let mut frames = vec![arm.to_frame().unwrap(), fire.to_frame().unwrap()];
-                frames.extend(seen.arms.iter().chain(&seen.fires).cloned());
+                frames.extend(seen.arms.iter().chain(&seen.fires).copied());
                 for fr in &frames {
                     if me.send(fr).is_ok() {
                         counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -439,13 +462,30 @@ fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
             from_start: BusFaults::default(),
         },
     );
-    assert_eq!(f.result.outcome, Outcome::Completed, "{:?}", f.result.warnings);
+    assert_eq!(
+        f.result.outcome,
+        Outcome::Completed,
+        "{:?}",
+        f.result.warnings
+    );
     assert_eq!(f.seen.firing_edges, 1, "the sled fired exactly once");
     let sent = sent.load(std::sync::atomic::Ordering::Relaxed);
-    assert!(sent > 100, "the second host sent {sent} arm and fire frames");
-    let refused = |what: &str| f.rig().events().iter().filter(|e| e.text.contains(what)).count();
+    assert!(
+        sent > 100,
+        "the second host sent {sent} arm and fire frames"
+    );
+    let refused = |what: &str| {
+        f.rig()
+            .events()
+            .iter()
+            .filter(|e| e.text.contains(what))
+            .count()
+    };
     assert!(refused("refused arm: BadMac") > 10 && refused("refused fire: BadMac") > 10);
-    assert!(refused("refused fire: NotArmed") > 10, "replayed fires after the shot's fire");
+    assert!(
+        refused("refused fire: NotArmed") > 10,
+        "replayed fires after the shot's fire"
+    );
 }
 
 #[test]
@@ -463,7 +503,10 @@ fn the_rig_killed_mid_pulse_is_lost_by_the_host_which_says_the_sled_is_unconfirm
         f.abort_reason()
     );
     let confirmation = f.result.safe_confirmation.clone().unwrap_or_default();
-    assert!(confirmation.starts_with("NO confirmation"), "{confirmation}");
+    assert!(
+        confirmation.starts_with("NO confirmation"),
+        "{confirmation}"
+    );
 }
 
 #[test]
@@ -480,7 +523,10 @@ fn a_60_ms_stall_of_the_host_control_loop_mid_pulse_trips_the_sled_watchdog_firs
     // Without heartbeats for 60 ms the sled's own 50 ms watchdog acts
     // first; the host, back, finds the sled safe and aborts on that.
     let ms = f.time_to_safe_ms();
-    assert!((40.0..=60.0).contains(&ms), "safe {ms} ms after the stall began");
+    assert!(
+        (40.0..=60.0).contains(&ms),
+        "safe {ms} ms after the stall began"
+    );
     let why = f.abort_reason();
     assert!(why.contains("sled went safe"), "{why}");
     let timing = f.result.loop_timing.take().unwrap();
