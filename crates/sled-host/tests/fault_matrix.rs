@@ -28,6 +28,10 @@ use sled_protocol::msg::{HostArm, HostFire, SledState, SledStatus};
 use sled_protocol::secoc::RigKey;
 
 fn plan() -> Plan {
+    plan_with_window(None)
+}
+
+fn plan_with_window(arm_window_s: Option<f64>) -> Plan {
     let catalog = builtin::catalog().unwrap();
     Plan::build(PlanRequest {
         rig: builtin::mock_rig().unwrap(),
@@ -47,7 +51,7 @@ fn plan() -> Plan {
         rule: None,
         pulse: catalog.resolve("fig17:3").unwrap(),
         learned: None,
-        arm_window_s: None,
+        arm_window_s,
     })
     .unwrap()
 }
@@ -59,6 +63,8 @@ type Act = Box<dyn FnMut(&Vbus, &mut dyn Transport, &Seen) + Send>;
 #[derive(Debug, Default, Clone)]
 struct Seen {
     fire_ns: Option<u64>,
+    /// When the sled first said Armed.
+    armed_ns: Option<u64>,
     fault_ns: Option<u64>,
     safe_ns: Option<u64>,
     /// HOST_Fire and HOST_Arm frames seen on the wire (the host's and any
@@ -77,6 +83,8 @@ struct Probe {
     after: Duration,
     /// Acts again every `repeat` after the first (a rogue host's retries).
     repeat: Option<Duration>,
+    /// Counts `after` from the sled's first Armed instead of the fire.
+    on_arm: bool,
     act: Act,
     seen: Arc<Mutex<Seen>>,
 }
@@ -105,6 +113,9 @@ impl SimNode for Probe {
             } else if f.id() == SledStatus::ID
                 && let Ok(st) = SledStatus::from_frame(&f)
             {
+                if st.state == SledState::Armed {
+                    seen.armed_ns.get_or_insert(r.timestamp.as_nanos());
+                }
                 if st.state == SledState::Firing && seen.last_state != Some(SledState::Firing) {
                     seen.firing_edges += 1;
                 }
@@ -114,7 +125,12 @@ impl SimNode for Probe {
                 seen.last_state = Some(st.state);
             }
         }
-        let due = match (seen.fire_ns, seen.fault_ns, self.repeat) {
+        let reference = if self.on_arm {
+            seen.armed_ns
+        } else {
+            seen.fire_ns
+        };
+        let due = match (reference, seen.fault_ns, self.repeat) {
             (Some(fire), None, _) => t >= fire + self.after.as_nanos() as u64,
             (Some(_), Some(last), Some(every)) => t >= last + every.as_nanos() as u64,
             _ => false,
@@ -181,6 +197,8 @@ impl SimNode for Killable {
 struct Fault {
     /// Bus faults from before the shot on.
     from_start: BusFaults,
+    /// `after` counts from the sled's first Armed, not the fire.
+    on_arm: bool,
     after: Duration,
     repeat: Option<Duration>,
     act: Act,
@@ -191,6 +209,7 @@ impl Fault {
     fn none() -> Fault {
         Fault {
             from_start: BusFaults::default(),
+            on_arm: false,
             after: Duration::from_secs(3600),
             repeat: None,
             act: Box::new(|_, _, _| {}),
@@ -245,6 +264,17 @@ fn fly(seed: u64, fault: Fault) -> Flown {
 
 /// [`fly`], with `setup` applied to the world before the shot.
 fn fly_with(seed: u64, fault: Fault, setup: impl FnOnce(&mut CoSim)) -> Flown {
+    fly_plan(seed, fault, setup, &plan(), 3.0)
+}
+
+/// [`fly_with`] for a given plan and countdown, s.
+fn fly_plan(
+    seed: u64,
+    fault: Fault,
+    setup: impl FnOnce(&mut CoSim),
+    plan: &Plan,
+    countdown_s: f64,
+) -> Flown {
     let rig = builtin::mock_rig().unwrap();
     let cfg = MockConfig::resolve(
         &rig,
@@ -277,6 +307,7 @@ fn fly_with(seed: u64, fault: Fault, setup: impl FnOnce(&mut CoSim)) -> Flown {
         next: w.clock().now(),
         after: fault.after,
         repeat: fault.repeat,
+        on_arm: fault.on_arm,
         act: fault.act,
         seen: seen.clone(),
     };
@@ -287,9 +318,10 @@ fn fly_with(seed: u64, fault: Fault, setup: impl FnOnce(&mut CoSim)) -> Flown {
         out_dir: dir.path().to_path_buf(),
         yes: true,
         record_id: Some("fault".into()),
+        countdown_s,
         ..RunOptions::default()
     };
-    let result = run_shot_cosim(&plan(), &opts, &mut w, &mut Quiet).unwrap();
+    let result = run_shot_cosim(plan, &opts, &mut w, &mut Quiet).unwrap();
     let seen = seen.lock().unwrap().clone();
     Flown {
         result,
@@ -409,6 +441,7 @@ fn an_error_frame_burst_of_30_ms_is_ridden_through() {
         14,
         Fault {
             from_start: BusFaults::default(),
+            on_arm: false,
             after: Duration::from_millis(40),
             repeat: Some(Duration::from_millis(30)),
             act: Box::new({
@@ -460,6 +493,7 @@ fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
             }),
             kill_rig_after: None,
             from_start: BusFaults::default(),
+            on_arm: false,
         },
     );
     assert_eq!(
@@ -532,4 +566,38 @@ fn a_60_ms_stall_of_the_host_control_loop_mid_pulse_trips_the_sled_watchdog_firs
     let timing = f.result.loop_timing.take().unwrap();
     assert!(timing.missed >= 50, "{timing:?}");
     eprintln!("stall → safe in {ms:.1} ms; {why}");
+}
+
+/// The supervisor's own bus member goes bus-off while the sled is armed:
+/// when the arm window runs out its disarm request cannot be sent. The
+/// failure is said (not dropped), and the sled, left armed, still cannot
+/// fire: the host heartbeat (from the control loop's member) no longer says
+/// Armed, and the sled's own arm window ends its arming.
+#[test]
+fn a_disarm_that_cannot_be_sent_is_said_and_the_sled_still_cannot_fire() {
+    const SUPERVISOR: usize = 4;
+    let mut fault = Fault::at(Duration::from_millis(500), |bus, _, _| {
+        bus.set_bus_off(SUPERVISOR, None).unwrap();
+    });
+    fault.on_arm = true;
+    // Armed about 1 s into a 5 s countdown; the window is 2 s.
+    let f = fly_plan(18, fault, |_| {}, &plan_with_window(Some(2.0)), 5.0);
+    assert!(f.seen.fault_ns.is_some(), "the fault was applied");
+    let why = f.abort_reason();
+    assert!(why.contains("arm window expired"), "{why}");
+    assert!(
+        f.result
+            .warnings
+            .iter()
+            .any(|w| w.contains("could not send the disarm request")),
+        "{:?}",
+        f.result.warnings
+    );
+    assert_eq!(f.seen.firing_edges, 0, "never fired");
+    assert!(f.seen.fires.is_empty(), "no HOST_Fire went out");
+    let state = f.rig().rig().sled().state();
+    assert!(
+        matches!(state, SledState::Idle | SledState::Safe),
+        "sled {state}"
+    );
 }
