@@ -64,6 +64,8 @@ struct Last {
     stamp_us: u64,
     sets: u64,
     rx_ns: u64,
+    /// The node time unwrapped since the stream (re)started, µs.
+    node_us: f64,
 }
 
 /// The missing-sample counter of one node's stream.
@@ -76,6 +78,12 @@ pub struct GapCounter {
     last: Option<Last>,
     /// Counter values skipped and not seen since, with their sets.
     skipped: VecDeque<(u64, u64)>,
+    /// The smallest receive time minus node time seen since the node's
+    /// clock last started or jumped, µs: the stream's latency floor. A late
+    /// receive only raises the difference; a node clock that jumps ahead
+    /// drops it below the floor by the jump, and a node that skipped
+    /// sampling ticks leaves it where it was (both times moved on).
+    floor_offset_us: Option<f64>,
     counts: StreamGaps,
 }
 
@@ -96,6 +104,7 @@ impl GapCounter {
             period_us: 1e6 / sample_rate_hz,
             last: None,
             skipped: VecDeque::new(),
+            floor_offset_us: None,
             counts: StreamGaps {
                 node: node.to_string(),
                 class: class.to_string(),
@@ -142,7 +151,7 @@ impl GapCounter {
         let stamp_us = stamp_us & ((1u64 << self.stamp_bits) - 1);
         let Some(last) = self.last else {
             self.seq.observe(seq);
-            return self.accept(seq, stamp_us, sets, rx_ns);
+            return self.accept(seq, stamp_us, sets, rx_ns, stamp_us as f64);
         };
         let rx_step_us = rx_ns.saturating_sub(last.rx_ns) as f64 / 1e3;
         let dt_us = self.unwrap_step(stamp_us, last.stamp_us, rx_step_us);
@@ -151,6 +160,19 @@ impl GapCounter {
             && behind < self.counter_modulus / 2
             && (dt_us + (behind * sets) as f64 * self.period_us).abs()
                 <= sets as f64 * self.period_us;
+        let contiguous = seq == (last.seq + 1) % self.counter_modulus;
+        if dt_us < -(sets as f64 + 0.5) * self.period_us
+            && !reorder_fits
+            && contiguous
+            && rx_step_us < CLOCK_JUMP_SLACK_US
+        {
+            // The counter goes on and the frames keep their pace: the
+            // node's clock went back, the node did not restart.
+            self.counts.clock_jumps += 1;
+            self.seq.observe(seq);
+            self.floor_offset_us = None;
+            return self.accept(seq, stamp_us, sets, rx_ns, last.node_us + dt_us);
+        }
         if dt_us < -(sets as f64 + 0.5) * self.period_us && !reorder_fits {
             // The node started again: its counter and clock reset.
             self.counts.restarts += 1;
@@ -159,7 +181,8 @@ impl GapCounter {
             self.seq.reset();
             self.skipped.clear();
             self.seq.observe(seq);
-            return self.accept(seq, stamp_us, sets, rx_ns);
+            self.floor_offset_us = None;
+            return self.accept(seq, stamp_us, sets, rx_ns, stamp_us as f64);
         }
         match self.seq.observe(seq) {
             SeqEvent::Repeat => {
@@ -193,9 +216,17 @@ impl GapCounter {
                 }
                 let by_seq = lost_blocks * sets;
                 let mut by_time = 0u64;
-                if dt_us > (last.sets as f64 + 0.5) * self.period_us {
-                    if dt_us > rx_step_us + CLOCK_JUMP_SLACK_US {
+                let block_us = last.sets as f64 * self.period_us;
+                if dt_us > block_us + 0.5 * self.period_us {
+                    let beyond_us = dt_us - block_us;
+                    let offset_us = rx_ns as f64 / 1e3 - (last.node_us + dt_us);
+                    let below_floor = lost_blocks == 0
+                        && self
+                            .floor_offset_us
+                            .is_some_and(|floor| offset_us < floor - 0.5 * beyond_us);
+                    if below_floor || dt_us > rx_step_us + CLOCK_JUMP_SLACK_US {
                         self.counts.clock_jumps += 1;
+                        self.floor_offset_us = None;
                     } else {
                         let periods = (dt_us / self.period_us).round() as u64;
                         by_time = periods.saturating_sub(last.sets);
@@ -203,18 +234,21 @@ impl GapCounter {
                 }
                 self.counts.missing_by_sequence += by_seq;
                 self.counts.missing_by_time += by_time.saturating_sub(by_seq);
-                self.accept(seq, stamp_us, sets, rx_ns)
+                self.accept(seq, stamp_us, sets, rx_ns, last.node_us + dt_us)
             }
         }
     }
 
-    fn accept(&mut self, seq: u64, stamp_us: u64, sets: u64, rx_ns: u64) -> Block {
+    fn accept(&mut self, seq: u64, stamp_us: u64, sets: u64, rx_ns: u64, node_us: f64) -> Block {
         self.counts.received += sets;
+        let offset_us = rx_ns as f64 / 1e3 - node_us;
+        self.floor_offset_us = Some(self.floor_offset_us.map_or(offset_us, |f| f.min(offset_us)));
         self.last = Some(Last {
             seq,
             stamp_us,
             sets,
             rx_ns,
+            node_us,
         });
         Block::New
     }
@@ -404,6 +438,41 @@ mod tests {
         let g = c.counts();
         assert_eq!((g.missing_by_sequence, g.missing_by_time), (0, 40));
         assert_eq!(g.expected(), 1000);
+    }
+
+    #[test]
+    fn a_small_clock_jump_is_told_from_skipped_ticks_by_the_receive_times() {
+        // 7 sets per block at 10 kHz; receive times jitter by up to 3 ms
+        // (late, never early) around a 2 ms latency floor.
+        let jitter_us = |k: u64| [0, 3000, 200, 0, 1500, 0, 2900][k as usize % 7];
+        let block_us = 700u64;
+        // The node's clock jumps 5 ms ahead at block 100: no loss.
+        let mut c = GapCounter::new("dummy_daq", "dummy", 8, 24, 10_000.0);
+        for k in 0..300u64 {
+            let real_us = 1_000_000 + k * block_us;
+            let stamp = real_us + if k >= 100 { 5_000 } else { 0 };
+            c.observe(k, stamp, 7, (real_us + 2_000 + jitter_us(k)) * 1000);
+        }
+        let g = c.counts();
+        assert_eq!((g.missing(), g.clock_jumps), (0, 1), "{g:?}");
+        // The node skips 50 sampling ticks at block 100 without counting
+        // them: both its clock and the frames move on, 50 samples missing.
+        let mut c = GapCounter::new("dummy_daq", "dummy", 8, 24, 10_000.0);
+        for k in 0..300u64 {
+            let real_us = 1_000_000 + k * block_us + if k >= 100 { 5_000 } else { 0 };
+            c.observe(k, real_us, 7, (real_us + 2_000 + jitter_us(k)) * 1000);
+        }
+        let g = c.counts();
+        assert_eq!((g.missing(), g.clock_jumps), (50, 0), "{g:?}");
+        // The clock goes 5 ms back, the counter goes on: a jump, not a restart.
+        let mut c = GapCounter::new("dummy_daq", "dummy", 8, 24, 10_000.0);
+        for k in 0..300u64 {
+            let real_us = 1_000_000 + k * block_us;
+            let stamp = real_us - if k >= 100 { 5_000 } else { 0 };
+            c.observe(k, stamp, 7, (real_us + 2_000 + jitter_us(k)) * 1000);
+        }
+        let g = c.counts();
+        assert_eq!((g.missing(), g.clock_jumps, g.restarts), (0, 1, 0), "{g:?}");
     }
 
     #[test]

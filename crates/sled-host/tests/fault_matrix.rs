@@ -199,6 +199,8 @@ struct Fault {
     from_start: BusFaults,
     /// `after` counts from the sled's first Armed, not the fire.
     on_arm: bool,
+    /// The mock rig's own fault specs (`sledctl mock-rig --fault`).
+    mock: Vec<&'static str>,
     after: Duration,
     repeat: Option<Duration>,
     act: Act,
@@ -210,6 +212,7 @@ impl Fault {
         Fault {
             from_start: BusFaults::default(),
             on_arm: false,
+            mock: Vec::new(),
             after: Duration::from_secs(3600),
             repeat: None,
             act: Box::new(|_, _, _| {}),
@@ -276,13 +279,23 @@ fn fly_plan(
     countdown_s: f64,
 ) -> Flown {
     let rig = builtin::mock_rig().unwrap();
+    let nodes: Vec<_> = rig.nodes.iter().map(|n| (n.name.clone(), n.kind)).collect();
+    let mock_faults = fault
+        .mock
+        .iter()
+        .map(|t| {
+            let mut f = sled_config::mock::fault::FaultSpec::parse(t).unwrap();
+            f.resolve(&nodes, &rig.channels).unwrap();
+            f
+        })
+        .collect();
     let cfg = MockConfig::resolve(
         &rig,
         ".".as_ref(),
         &Overrides {
             seed: Some(seed),
             bus: Some(sled_host::cosim::BUS_NAME.into()),
-            faults: Vec::new(),
+            faults: mock_faults,
             test_seat: Some(TestSeat {
                 preset: builtin::seat_preset("B").unwrap(),
                 test: builtin::standard_test().unwrap(),
@@ -442,6 +455,7 @@ fn an_error_frame_burst_of_30_ms_is_ridden_through() {
         Fault {
             from_start: BusFaults::default(),
             on_arm: false,
+            mock: Vec::new(),
             after: Duration::from_millis(40),
             repeat: Some(Duration::from_millis(30)),
             act: Box::new({
@@ -494,6 +508,7 @@ fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
             kill_rig_after: None,
             from_start: BusFaults::default(),
             on_arm: false,
+            mock: Vec::new(),
         },
     );
     assert_eq!(
@@ -600,4 +615,63 @@ fn a_disarm_that_cannot_be_sent_is_said_and_the_sled_still_cannot_fire() {
         matches!(state, SledState::Idle | SledState::Safe),
         "sled {state}"
     );
+}
+
+/// A DAQ node reboots 100 ms after the fire: its heartbeat says Init, its
+/// counters and clock restart. The control loop aborts in the tick that
+/// heartbeat arrives; the sled is commanded safe and confirms.
+#[test]
+fn a_daq_node_rebooting_mid_pulse_aborts_the_shot_and_the_sled_confirms_safe() {
+    let f = fly(
+        19,
+        Fault {
+            // The probe marks the reboot's instant, 100 ms after the fire.
+            after: Duration::from_millis(100),
+            mock: vec!["seat_daq:reboot@100ms"],
+            ..Fault::none()
+        },
+    );
+    let why = f.abort_reason();
+    assert!(
+        why.contains("seat_daq") && why.contains("stopped streaming mid-shot"),
+        "{why}"
+    );
+    assert_eq!(
+        f.result.safe_confirmation.as_deref(),
+        Some("the sled confirmed Safe")
+    );
+    let ms = f.time_to_safe_ms();
+    // Seen at the node's next heartbeat, then one control tick and the
+    // sled's next status.
+    assert!(ms < 150.0, "safe {ms} ms after the reboot");
+    eprintln!("DAQ reboot → safe in {ms:.1} ms; {why}");
+}
+
+/// A DAQ node's clock jumps 5 ms ahead mid-pulse: the samples keep coming
+/// at the same pace, so it is a clock jump, not lost data. The shot
+/// completes, the jump is counted, and no sample is called missing.
+#[test]
+fn a_node_clock_jump_mid_pulse_is_counted_as_a_jump_not_as_loss() {
+    let f = fly(
+        20,
+        Fault {
+            mock: vec!["dummy_daq:clock_jump=5ms@100ms"],
+            ..Fault::none()
+        },
+    );
+    assert_eq!(
+        f.result.outcome,
+        Outcome::Completed,
+        "{:?}",
+        f.result.warnings
+    );
+    let gaps = f.result.missing_samples.as_ref().unwrap();
+    let dummy = gaps.streams.iter().find(|s| s.node == "dummy_daq").unwrap();
+    assert!(dummy.clock_jumps >= 1, "{dummy:?}");
+    assert_eq!(
+        dummy.missing_by_sequence + dummy.missing_by_time,
+        0,
+        "{dummy:?}"
+    );
+    assert!(f.result.acceptance.as_ref().is_some_and(|v| v.passed));
 }

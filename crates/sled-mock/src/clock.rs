@@ -38,6 +38,20 @@ impl NodeClock {
         }
     }
 
+    /// The same crystal after a restart at `t`: it reads 1 ms (the boot
+    /// loader's time) at `t` and runs at the same rate.
+    pub fn restarted(&self, t: Timestamp) -> NodeClock {
+        NodeClock::new(t, 1_000.0, self.rate)
+    }
+
+    /// The same clock, `jump_us` ahead (behind when negative) from now on.
+    pub fn jumped(&self, jump_us: f64) -> NodeClock {
+        NodeClock {
+            origin_us: self.origin_us + jump_us,
+            ..*self
+        }
+    }
+
     /// Node time at bus time `t`, µs (fractions kept).
     pub fn micros_f64(&self, t: Timestamp) -> f64 {
         let dt_ns = t.as_nanos() as f64 - self.ref_ns as f64;

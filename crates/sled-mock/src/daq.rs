@@ -263,6 +263,33 @@ impl DaqNode {
         }
     }
 
+    /// Restarts the node at `now`, as a power cycle or a watchdog reset
+    /// would: its clock counts again from (near) zero at the same crystal
+    /// rate, its counters start over, what it had not sent is gone, and it
+    /// is back in Init; it streams again only when the host asks.
+    pub fn reboot(&mut self, now: Timestamp) {
+        self.clock = self.clock.restarted(now);
+        self.boot = now;
+        self.state = DaqState::Init;
+        self.block.clear();
+        self.block_t0_us = 0;
+        self.seq = 0;
+        self.hb_counter = 0;
+        self.next_hb = now;
+        self.saturated = [false; MAX_INPUTS];
+        self.sync = (0, 0);
+        self.last_sync_rx = None;
+        self.last_host_hb = None;
+        self.overrun = false;
+        self.pending.clear();
+    }
+
+    /// The node's clock jumps by `jump_s` (forward when positive), as a
+    /// crystal fault or a firmware time-base bug would.
+    pub fn jump_clock(&mut self, jump_s: f64) {
+        self.clock = self.clock.jumped(jump_s * 1e6);
+    }
+
     /// A frame of this node was refused by the transport.
     pub fn note_overrun(&mut self) {
         self.overrun = true;

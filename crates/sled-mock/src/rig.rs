@@ -280,6 +280,14 @@ impl Rig {
             let on = self.cfg.faults[i].active(now_s, fired_s);
             if on != self.fault_on[i] {
                 self.fault_on[i] = on;
+                // One-shot faults act when they begin.
+                if let (true, Where::Daq(d)) = (on, self.fault_at[i]) {
+                    match self.cfg.faults[i].kind {
+                        FaultKind::Reboot => self.daqs[d].reboot(self.now),
+                        FaultKind::ClockJump { jump_s } => self.daqs[d].jump_clock(jump_s),
+                        _ => {}
+                    }
+                }
                 let text = format!(
                     "fault {} {}",
                     self.cfg.faults[i],

@@ -9,6 +9,9 @@
 //!   seat_daq:drop=20%            a fifth of the seat node's frames are lost (from the start)
 //!   sled:delay=3ms@0s            every sled frame leaves 3 ms late from the fire on
 //!   dummy_daq:bus_off@0.1s+50ms  the node's controller is off the bus for 50 ms
+//!   seat_daq:reboot@0.1s         the DAQ node restarts 100 ms after the fire: counters
+//!                                and clock from zero, back to Init, not streaming
+//!   dummy_daq:clock_jump=5ms@0.1s  the DAQ node's clock jumps 5 ms ahead (once)
 //!   belt_load:stuck@20ms         the channel holds the value it had 20 ms after the fire
 //!   head_accel_x:saturated=-@0.2s  the channel reads its negative full scale
 //!   brake:weak=30%               the brake gives 30 % of its capacity (default 30 %)
@@ -105,6 +108,12 @@ pub enum FaultKind {
     StrokeShort { stroke_m: Option<f64> },
     /// This interlock is open.
     InterlockOpen { interlock: Interlock },
+    /// The (DAQ) node restarts when the fault begins: sequence counters and
+    /// clock from zero, back to Init; it streams again only when asked.
+    Reboot,
+    /// The (DAQ) node's clock jumps by this much when the fault begins, s
+    /// (forward when positive).
+    ClockJump { jump_s: f64 },
 }
 
 /// When a fault starts.
@@ -134,7 +143,7 @@ impl fmt::Display for FaultSpec {
     }
 }
 
-const NODE_KINDS: [&str; 4] = ["silent", "drop", "delay", "bus_off"];
+const NODE_KINDS: [&str; 6] = ["silent", "drop", "delay", "bus_off", "reboot", "clock_jump"];
 const CHANNEL_KINDS: [&str; 2] = ["stuck", "saturated"];
 
 /// The syntax, for error messages and `--help`.
@@ -293,6 +302,25 @@ impl FaultSpec {
                     FaultKind::Delay { delay_s: d },
                 )
             }
+            (node, "reboot") => {
+                no_value("reboot")?;
+                (FaultTarget::Node(node.into()), FaultKind::Reboot)
+            }
+            (node, "clock_jump") => {
+                let v = need("clock_jump", "5ms")?;
+                let (sign, mag) = match v.strip_prefix('-') {
+                    Some(m) => (-1.0, m),
+                    None => (1.0, v.strip_prefix('+').unwrap_or(v)),
+                };
+                let d = time(mag.trim(), "clock jump").map_err(bad)?;
+                if d == 0.0 {
+                    return Err(bad(format!("clock jump `{v}` must not be zero")));
+                }
+                (
+                    FaultTarget::Node(node.into()),
+                    FaultKind::ClockJump { jump_s: sign * d },
+                )
+            }
             (ch, "stuck") => {
                 no_value("stuck")?;
                 (FaultTarget::Channel(ch.into()), FaultKind::Stuck)
@@ -339,13 +367,24 @@ impl FaultSpec {
         let t = self.text.clone();
         match &mut self.target {
             FaultTarget::Node(name) => {
+                let daq_only = matches!(self.kind, FaultKind::Reboot | FaultKind::ClockJump { .. });
                 if let Some((n, kind)) = nodes.iter().find(|(n, _)| n == name) {
                     if *kind == NodeKind::Host {
                         return Err(format!(
                             "fault `{t}`: `{n}` is the host; the mock rig can silence the sled and DAQ nodes"
                         ));
                     }
+                    if daq_only && *kind != NodeKind::Daq {
+                        return Err(format!(
+                            "fault `{t}`: `{n}` is not a DAQ node; reboot and clock_jump apply to DAQ nodes"
+                        ));
+                    }
                     return Ok(());
+                }
+                if daq_only && name.eq_ignore_ascii_case("sled") {
+                    return Err(format!(
+                        "fault `{t}`: the sled is not a DAQ node; reboot and clock_jump apply to DAQ nodes"
+                    ));
                 }
                 let by_protocol = if name.eq_ignore_ascii_case("sled") {
                     nodes.iter().find(|(_, k)| *k == NodeKind::Sled)
@@ -414,6 +453,28 @@ impl FaultSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reboot_and_clock_jump_parse_and_apply_to_daq_nodes_only() {
+        let f = FaultSpec::parse("seat_daq:reboot@0.1s").unwrap();
+        assert_eq!(f.kind, FaultKind::Reboot);
+        assert_eq!(f.start, FaultStart::AfterFire(0.1));
+        let f = FaultSpec::parse("dummy_daq:clock_jump=-5ms@50ms").unwrap();
+        assert_eq!(f.kind, FaultKind::ClockJump { jump_s: -0.005 });
+        let e = FaultSpec::parse("seat_daq:clock_jump").unwrap_err();
+        assert!(e.contains("needs a value"), "{e}");
+        let e = FaultSpec::parse("seat_daq:reboot=1").unwrap_err();
+        assert!(e.contains("takes no value"), "{e}");
+        let nodes = vec![
+            ("sled".to_string(), NodeKind::Sled),
+            ("seat_daq".to_string(), NodeKind::Daq),
+        ];
+        let mut f = FaultSpec::parse("sled:reboot").unwrap();
+        let e = f.resolve(&nodes, &[]).unwrap_err();
+        assert!(e.contains("not a DAQ node"), "{e}");
+        let mut f = FaultSpec::parse("seat_daq:reboot").unwrap();
+        f.resolve(&nodes, &[]).unwrap();
+    }
 
     #[test]
     fn specs_parse() {
