@@ -114,3 +114,45 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
         assert!(d.abs() < 0.1, "{}: {d} %", p["name"]);
     }
 }
+
+/// `SLEDCTL_LOG` turns on the library's events on stderr: the shot's state
+/// transitions, its events and the recorder's chunk flushes; without it
+/// nothing of them is printed (the terminal says what the operator needs,
+/// once).
+#[test]
+fn sledctl_log_shows_state_transitions_and_recorder_flushes_and_is_quiet_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |log: Option<&str>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_sledctl"));
+        c.args([
+            "demo",
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--json",
+            "--no-report",
+        ]);
+        match log {
+            Some(l) => c.env("SLEDCTL_LOG", l),
+            None => c.env_remove("SLEDCTL_LOG"),
+        };
+        let out = c.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let logged = run(Some("sled_host=debug,sled_record=debug"));
+    for want in [
+        "sled_host::runner: state transition from=\"Idle\" to=\"Armed\"",
+        "sled_host::runner: state transition from=\"Braking\" to=\"Safe\"",
+        "sled_host::runner: shot event",
+        "sled_record::writer: chunk closed and flushed to the OS",
+    ] {
+        assert!(logged.contains(want), "no `{want}` in:\n{logged}");
+    }
+    let quiet = run(None);
+    assert!(!quiet.contains("sled_host::runner"), "{quiet}");
+    assert!(!quiet.contains("sled_record::writer"), "{quiet}");
+}

@@ -764,6 +764,7 @@ impl<'p> Shot<'p> {
     }
 
     fn event(&mut self, level: Level, text: &str, obs: &mut dyn Observer) {
+        tracing::debug!(?level, text, "shot event");
         let _ = self.sup_prod.push_event(self.now_ns(), level, "host", text);
         obs.note(level, text);
         if level >= Level::Warning {
@@ -853,12 +854,14 @@ impl<'p> Shot<'p> {
     fn step(&mut self, now: Nanos, ev: Event, obs: &mut dyn Observer) -> crate::state::Step {
         let step = self.machine.step(now, ev);
         if let Some((from, to)) = step.transition {
+            tracing::info!(from = from.name(), to = to.name(), "state transition");
             let _ = self.sup_prod.push_state(now, from.name(), to.name());
             obs.step(&format!("state {from} → {to}"));
         }
         for a in step.actions.clone() {
             match a {
                 Action::CommandSafe { reason } => {
+                    tracing::info!(%reason, "abort: commanding the sled safe");
                     self.ended_by.get_or_insert(reason.clone());
                     self.command_or_say(
                         CtlCommand::Abort {

@@ -326,6 +326,17 @@ impl Rx {
         }
     }
 
+    /// Counts a receive error and says it (`SLEDCTL_LOG`); the first of
+    /// each run at info level, the rest at debug (a bus-off can repeat).
+    fn bus_error(&mut self, e: &sled_can::Error) {
+        self.sum.bus_errors += 1;
+        if self.sum.bus_errors == 1 {
+            tracing::info!(error = %e, "CAN receive error");
+        } else {
+            tracing::debug!(error = %e, count = self.sum.bus_errors, "CAN receive error");
+        }
+    }
+
     /// Takes the supervisor's commands; false when it said Stop or is gone.
     fn commands(&mut self) -> bool {
         loop {
@@ -346,10 +357,11 @@ impl Rx {
         match self.io.transport.recv_timeout(timeout) {
             Ok(Some(r)) => self.frame(&r),
             Ok(None) => {}
-            Err(e) if e.is_transient() => self.sum.bus_errors += 1,
-            Err(_) => {
-                self.sum.bus_errors += 1;
-                std::thread::sleep(Duration::from_millis(1));
+            Err(e) => {
+                self.bus_error(&e);
+                if !e.is_transient() {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
             }
         }
         true
@@ -365,10 +377,11 @@ impl Rx {
             match self.io.transport.try_recv() {
                 Ok(Some(r)) => self.frame(&r),
                 Ok(None) => return true,
-                Err(e) if e.is_transient() => self.sum.bus_errors += 1,
-                Err(_) => {
-                    self.sum.bus_errors += 1;
-                    return true;
+                Err(e) => {
+                    self.bus_error(&e);
+                    if !e.is_transient() {
+                        return true;
+                    }
                 }
             }
         }

@@ -1332,6 +1332,12 @@ impl WriterState {
         if self.chunk.open {
             self.chunk.open = false;
             self.chunks_closed += 1;
+            tracing::debug!(
+                record = %path.display(),
+                chunks = self.chunks_closed,
+                messages = self.messages,
+                "chunk closed and flushed to the OS"
+            );
         }
         for t in self.topics.iter_mut().flatten() {
             t.durable = t.written;
@@ -1351,6 +1357,7 @@ impl WriterState {
         if st.in_memory.is_none()
             && let Some(why) = self.file_failed.get()
         {
+            tracing::info!(record = %self.path.display(), %why, "writing the record failed: kept in memory");
             st.in_memory = Some(match &self.options.fallback_dir {
                 Some(dir) => format!(
                     "writing {} failed ({why}); the record is kept in memory (up to {}) and will be written to {} when it closes",
