@@ -73,6 +73,8 @@ struct Seen {
     arms: Vec<Frame>,
     /// The sled's Firing announcements (rising edges).
     firing_edges: u32,
+    /// Every frame seen after the fire (for a probe that resends them).
+    all: Vec<Frame>,
     last_state: Option<SledState>,
 }
 
@@ -105,6 +107,9 @@ impl SimNode for Probe {
         let mut seen = self.seen.lock().unwrap();
         while let Ok(Some(r)) = self.member.try_recv() {
             let f = r.frame;
+            if seen.fire_ns.is_some() || f.id() == HostFire::ID {
+                seen.all.push(f);
+            }
             if f.id() == HostFire::ID {
                 seen.fires.push(f);
                 seen.fire_ns.get_or_insert(r.timestamp.as_nanos());
@@ -674,4 +679,53 @@ fn a_node_clock_jump_mid_pulse_is_counted_as_a_jump_not_as_loss() {
         "{dummy:?}"
     );
     assert!(f.result.acceptance.as_ref().is_some_and(|v| v.passed));
+}
+
+/// Every frame on the bus duplicated from the fire on: a second copy of each
+/// frame anyone sends (the host's arm, fire, heartbeats and setpoints, the
+/// sled's status and motion, the DAQ blocks) is sent again by another
+/// member 0.1-0.2 ms later, so each receiver sees it twice, out of order
+/// with the frames in between. The sled fires once, the host counts the
+/// duplicates and records each sample once, and the shot completes.
+#[test]
+fn every_frame_duplicated_fires_once_and_records_each_sample_once() {
+    let f = fly(
+        21,
+        Fault {
+            after: Duration::ZERO,
+            repeat: Some(Duration::from_micros(100)),
+            act: Box::new({
+                let mut sent = 0usize;
+                move |_bus: &Vbus, me: &mut dyn Transport, seen: &Seen| {
+                    // The probe keeps what it saw; resend what is new.
+                    for fr in seen.all.iter().skip(sent) {
+                        let _ = me.send(fr);
+                    }
+                    sent = seen.all.len();
+                }
+            }),
+            ..Fault::none()
+        },
+    );
+    assert_eq!(
+        f.result.outcome,
+        Outcome::Completed,
+        "{:?}",
+        f.result.warnings
+    );
+    assert_eq!(f.seen.firing_edges, 1);
+    let gaps = f.result.missing_samples.as_ref().unwrap();
+    for s in &gaps.streams {
+        if s.node != "sled" {
+            assert!(s.duplicates > 100, "{s:?}");
+        }
+        assert_eq!(s.missing_by_sequence + s.missing_by_time, 0, "{s:?}");
+    }
+    // Each sample once in the record.
+    let rec = sled_record::Record::open(f.result.record.as_ref().unwrap()).unwrap();
+    let belt = rec.series("belt_load").unwrap();
+    assert!(
+        belt.time_s.windows(2).all(|w| w[1] > w[0]),
+        "belt_load times strictly increase"
+    );
 }
