@@ -5,36 +5,33 @@
 //! shot runner that ties the rig, the recorder and the simulator together.
 //!
 //! - Pure pieces: [`state`], [`control`], [`ilc`], [`preshot`], [`limits`],
-//!   [`watchdog`], [`scenario`], [`channels`].
+//!   [`watchdog`], [`timer_check`] (the pure control core, crate
+//!   `sled-control`, re-exported here under the same names), [`scenario`],
+//!   [`channels`].
 //! - The control loop: [`ctl`] (a step engine, and the thread around it),
 //!   with [`rt`] for what the OS grants and the absolute-deadline timer.
 //! - The threads it talks to through bounded lock-free queues ([`msg`]):
 //!   the receive thread ([`rx`]) and the lockstep simulator ([`lockstep`]).
 
+pub use sled_control::{control, ilc, limits, preshot, state, timer_check, watchdog};
+
 pub mod acceptance;
 pub mod alloc_count;
 pub mod channels;
-pub mod control;
 pub mod cosim;
 pub mod ctl;
 pub mod error;
 pub mod gaps;
-pub mod ilc;
 pub mod learned;
-pub mod limits;
 pub mod lockstep;
 pub mod msg;
 pub mod plan;
-pub mod preshot;
 pub mod room;
 pub mod rt;
 pub mod runner;
 pub mod rx;
 pub mod scenario;
 pub mod signal;
-pub mod state;
-pub mod timer_check;
 pub mod tune;
-pub mod watchdog;
 
 pub use error::{HostError, Result};
