@@ -86,6 +86,20 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
             assert!(found, "{fig}*.{ext} missing in {}", figures.display());
         }
     }
+    // The report judges the pulse with the host's evaluator: the same rule
+    // and the same verdict as the run's summary.
+    let html = std::fs::read_to_string(report).unwrap();
+    let rule = v["acceptance"]["rule"].as_str().unwrap();
+    let escaped = rule
+        .replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;");
+    assert!(
+        html.contains(&format!(
+            "<li>Pulse acceptance ({escaped}): <span class=\"pass\">pass</span>"
+        )),
+        "the report does not say `{rule}`: pass"
+    );
     let rendered = sled_testkit::chromium_rendered(report);
     for fig in ["fig09", "fig10", "fig11", "fig12", "fig13"] {
         let r = rendered

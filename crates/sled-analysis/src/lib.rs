@@ -28,6 +28,7 @@ pub mod curve;
 pub mod error;
 pub mod injury;
 pub mod iso18571;
+pub mod shot_acceptance;
 
 pub use acceptance::{CorridorCheck, IdealTriangle, PulseAcceptance, PulseRule, judge_pulse};
 pub use cfc::{

@@ -15,7 +15,9 @@
 
 pub use sled_control::{control, ilc, limits, preshot, state, timer_check, watchdog};
 
-pub mod acceptance;
+/// The post-shot pulse verdict: `sled_analysis::shot_acceptance`, the one
+/// evaluator the report calls too.
+pub use sled_analysis::shot_acceptance as acceptance;
 pub mod alloc_count;
 pub mod channels;
 pub mod cosim;

@@ -31,12 +31,13 @@
 use std::collections::BTreeMap;
 
 use serde::Serialize;
+use sled_analysis::PulseAcceptance;
 use sled_analysis::cfc::FilterOptions;
 use sled_analysis::compare::{CompareOptions, compare_channel};
 use sled_analysis::curve::{Curve, PeakKind, Polarity, TimeZeroRule, peak, time_zero};
 use sled_analysis::injury::{Limit, check_limit, hic15, hic36, resultant};
 use sled_analysis::iso18571::Grade;
-use sled_analysis::{PulseAcceptance, PulseRule, judge_pulse};
+use sled_analysis::shot_acceptance::{self, Verdict};
 use sled_config::SimOutput;
 use sled_design::head_impact::{
     Cushion, CushionCheck, FoamCurve, Governing, Head, ImpactSettings, TABLE_VII,
@@ -316,8 +317,12 @@ pub struct AcceptanceInfo {
     pub passed: bool,
     /// Why the data are not valid for acceptance (too many missing samples).
     pub invalid: Option<String>,
-    /// Times in s on the record's clock.
-    pub result: PulseAcceptance,
+    /// The verdict of `sled_analysis::shot_acceptance`, the evaluator the
+    /// host's run summary uses: the same shot gets the same verdict in both.
+    pub verdict: Verdict,
+    /// A regulatory rule's full result (times in s on the record's clock);
+    /// `None` for a tracking rule.
+    pub result: Option<PulseAcceptance>,
 }
 
 /// A figure: its file stem, title, and the chart (not serialised).
@@ -544,25 +549,41 @@ pub(crate) fn analyze_with(
         notes.extend(p.notes.iter().cloned());
     }
 
-    // Pulse acceptance.
-    let pulse_acceptance = match shot.acceptance_rule() {
-        Ok(rule) => sled.and_then(|c| {
-            let p = prepare(&c.name, &c.time_s, &c.values, Some(60.0), &options.filter)?;
-            let curve = Curve::new(&p.time_s, &p.values).ok()?;
-            match judge_pulse(curve, &PulseRule::from_acceptance(&rule)) {
-                Ok(result) => Some(AcceptanceInfo {
-                    rule: rule.id.clone(),
-                    source: rule.source.clone(),
-                    cfc: 60.0,
+    // Pulse acceptance: the host's evaluator, on the recorded sled samples.
+    let pulse_acceptance = match shot.acceptance() {
+        Ok(acc) => sled.and_then(|c| {
+            let samples: Vec<(f64, f64)> = c
+                .time_s
+                .iter()
+                .zip(&c.values)
+                .map(|(t, g)| (*t, g * sled_units::constants::STANDARD_GRAVITY_MPS2))
+                .collect();
+            let dt_s = shot.control_period_s();
+            match shot_acceptance::judge(&acc, &samples, dt_s) {
+                Ok(mut verdict) => {
                     // The data decide first: no pass on samples that are not there.
-                    passed: result.passed && ending.invalid.is_none(),
-                    invalid: ending.invalid.clone(),
-                    result,
-                }),
+                    if let Some(why) = &ending.invalid {
+                        verdict.mark_invalid(why.clone());
+                    }
+                    Some(AcceptanceInfo {
+                        rule: verdict.rule.clone(),
+                        source: match &acc {
+                            shot_acceptance::Acceptance::Rule(r) => r.source.clone(),
+                            shot_acceptance::Acceptance::Tracking { .. } => {
+                                "the target pulse (no regulatory rule)".into()
+                            }
+                        },
+                        cfc: 60.0,
+                        passed: verdict.passed,
+                        invalid: verdict.invalid.clone(),
+                        result: verdict.detail.clone(),
+                        verdict,
+                    })
+                }
                 Err(e) => {
                     notes.push(format!(
                         "pulse acceptance ({}) could not be judged: {e}",
-                        rule.id
+                        acc.name()
                     ));
                     None
                 }

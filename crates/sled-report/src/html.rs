@@ -377,10 +377,9 @@ fn ending(h: &mut String, r: &Report) {
 fn acceptance(h: &mut String, r: &Report) {
     h.push_str("<h2 id=\"acceptance\">Pulse acceptance</h2>\n");
     let Some(a) = &r.pulse_acceptance else {
-        h.push_str("<p>Not judged: the test names no acceptance rule, or the record lacks the test or the sled acceleration (see notes).</p>\n");
+        h.push_str("<p>Not judged: the record lacks the test or the sled acceleration, or its pulse is not in the shipped catalog (see notes).</p>\n");
         return;
     };
-    let x = &a.result;
     let _ = writeln!(
         h,
         "<p>Rule <b>{}</b> ({}), on the sled acceleration filtered CFC {}: {}.</p>",
@@ -389,6 +388,24 @@ fn acceptance(h: &mut String, r: &Report) {
         a.cfc,
         verdict(a.passed, a.invalid.as_ref())
     );
+    // A tracking rule: its checks as the host judged them.
+    let Some(x) = &a.result else {
+        h.push_str(
+            "<table><tr><th>criterion</th><th>required</th><th>measured</th><th>result</th></tr>\n",
+        );
+        for c in &a.verdict.checks {
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td></tr>",
+                escape(&c.name),
+                escape(&c.required),
+                escape(&c.measured),
+                yes_no(c.ok)
+            );
+        }
+        h.push_str("</table>\n");
+        return;
+    };
     h.push_str("<table><tr><th>criterion</th><th>required</th><th>measured</th><th>margin</th><th>result</th></tr>\n");
     let mut crit = |name: &str,
                     c: &sled_analysis::acceptance::Criterion,

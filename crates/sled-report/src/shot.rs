@@ -453,6 +453,48 @@ impl Shot {
         self.find(SignalKind::SimPrediction, name)
     }
 
+    /// What the shot's pulse is judged by, chosen as the host chose it
+    /// (`sled_analysis::shot_acceptance::for_pulse`): the test's rule, else
+    /// the pulse's own, else tracking of the target shape. The pulse is
+    /// resolved in the shipped catalog.
+    pub fn acceptance(
+        &self,
+    ) -> std::result::Result<sled_analysis::shot_acceptance::Acceptance, String> {
+        let test = self
+            .test
+            .as_ref()
+            .ok_or_else(|| "the test configuration is not in the record".to_string())?;
+        let rule = match &test.acceptance {
+            Some(_) => Some(self.acceptance_rule()?),
+            None => None,
+        };
+        let catalog = sled_config::builtin::catalog().map_err(|e| e.to_string())?;
+        let id = test.pulse.as_str();
+        let pulse = catalog.resolve(id).map_err(|e| {
+            format!(
+                "the test's pulse `{id}` is not in the shipped catalog ({e}): the target is unknown"
+            )
+        })?;
+        Ok(sled_analysis::shot_acceptance::for_pulse(rule, &pulse))
+    }
+
+    /// The control loop's period, s: the record's `sledctl.clock`
+    /// `control_period_ns`, else the rig file's control rate, else 1 ms.
+    pub fn control_period_s(&self) -> f64 {
+        let recorded = match self.metadata.get("sledctl.clock") {
+            Some(MetaTable::Rows { rows }) => rows
+                .iter()
+                .find(|(k, _)| k == "control_period_ns")
+                .and_then(|(_, v)| v.parse::<f64>().ok()),
+            _ => None,
+        };
+        recorded
+            .map(|ns| ns * 1e-9)
+            .or_else(|| self.rig.as_ref().map(|r| 1.0 / r.control.rate_hz))
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .unwrap_or(1e-3)
+    }
+
     /// The acceptance rule the test names, resolved in the shipped catalog.
     pub fn acceptance_rule(&self) -> std::result::Result<sled_pulse::AcceptanceRule, String> {
         let test = self

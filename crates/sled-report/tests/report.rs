@@ -202,9 +202,12 @@ fn the_numbers_follow_the_shot() {
             .iter()
             .all(|c| c.exceeds && c.head_velocity_in_s > 700.0)
     );
-    // No acceptance rule in the standard test, and the report says so.
-    assert!(report.pulse_acceptance.is_none());
-    assert!(report.notes.iter().any(|n| n.contains("acceptance")));
+    // No regulatory rule in the standard test: the pulse is judged as the
+    // host judges it, by tracking of its target (fig17:3).
+    let a = report.pulse_acceptance.as_ref().unwrap();
+    assert!(a.rule.starts_with("tracking of fig17:3"), "{}", a.rule);
+    assert!(a.result.is_none());
+    assert_eq!(a.verdict.checks.len(), 3);
     assert_eq!(report.zero_offsets.len(), 10);
     assert_eq!(report.ending.outcome, "completed");
     assert!(
@@ -220,7 +223,7 @@ fn pulse_acceptance_limits_and_the_cushion_choice() {
     let report = analyze(&shot, &ReportOptions::default()).unwrap();
     let a = report.pulse_acceptance.as_ref().unwrap();
     assert_eq!(a.rule, "far25.562:test2");
-    let r = &a.result;
+    let r = a.result.as_ref().unwrap();
     assert_eq!(r.peak_g.required, 16.0);
     // ΔV of the pulse against the sled's own velocity channel, an independent measurement.
     let v = shot.measured("sled_velocity").unwrap();
@@ -394,7 +397,7 @@ fn a_shot_with_too_many_missing_samples_is_invalid_never_a_pass_and_shows_the_co
     // invalid whatever the rule says.
     let a_ok = ok.pulse_acceptance.as_ref().unwrap();
     assert!(
-        a_ok.invalid.is_none() && a_ok.passed == a_ok.result.passed,
+        a_ok.invalid.is_none() && a_ok.passed == a_ok.result.as_ref().unwrap().passed,
         "{a_ok:?}"
     );
     let a_bad = bad.pulse_acceptance.as_ref().unwrap();

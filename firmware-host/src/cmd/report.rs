@@ -102,15 +102,15 @@ pub fn summary_lines(report: &sled_report::Report, out: &mut String) {
     }
     match &report.pulse_acceptance {
         Some(a) => {
-            let r = &a.result;
+            let v = &a.verdict;
             outln!(
                 out,
-                "  pulse acceptance {}: {} (peak {:.2} g, rise {:.4} s, ΔV {:.2} m/s)",
+                "  pulse acceptance ({}): {} (peak {:.2} g, rise {:.4} s, ΔV {:.2} m/s)",
                 a.rule,
-                if a.passed { "pass" } else { "FAIL" },
-                r.peak_g.measured,
-                r.rise_time_s.measured,
-                r.delta_v_mps.measured
+                v.word(),
+                v.peak_g,
+                v.rise_time_s,
+                v.delta_v_mps
             );
         }
         None => outln!(out, "  pulse acceptance: not judged"),

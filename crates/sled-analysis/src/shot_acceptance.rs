@@ -1,4 +1,6 @@
-//! Judging the measured sled pulse after a shot.
+//! Judging the measured sled pulse after a shot: the one evaluator the host
+//! (its post-shot verdict, `sledctl tune`) and the report both call, so the
+//! run's summary and the report of the same shot always agree.
 //!
 //! The measured sled acceleration (the sled node's `SLED_Motion`, on the
 //! host clock) is resampled onto a uniform grid at the control rate, filtered
@@ -15,13 +17,13 @@
 //!   0.5 g crossing). This is what `sledctl tune` learns towards.
 
 use serde::Serialize;
-use sled_analysis::curve::{TimeBase, resample_linear};
-use sled_analysis::{
-    Cfc, Curve, FilterOptions, PulseRule, TimeZeroRule, filter_cfc, judge_pulse, time_zero,
-};
 use sled_pulse::{AcceptanceRule, Shape};
 
-use crate::error::{HostError, Result};
+use crate::curve::{TimeBase, resample_linear};
+use crate::error::{AnalysisError, Result};
+use crate::{
+    Cfc, Curve, FilterOptions, PulseRule, TimeZeroRule, filter_cfc, judge_pulse, time_zero,
+};
 
 const G: f64 = 9.80665;
 
@@ -105,6 +107,10 @@ pub struct Verdict {
     /// `invalid: N samples missing on X`); never `passed` then.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub invalid: Option<String>,
+    /// A regulatory rule's full result (criteria with margins, corridor,
+    /// the pulse's span), for the report's table; `None` for tracking.
+    #[serde(skip)]
+    pub detail: Option<crate::PulseAcceptance>,
 }
 
 impl Verdict {
@@ -136,10 +142,11 @@ pub fn filtered_pulse_g(samples: &[(f64, f64)], dt_s: f64) -> Result<(f64, Vec<f
     s.sort_by(|a, b| a.0.total_cmp(&b.0));
     s.dedup_by(|a, b| a.0 <= b.0);
     if s.len() < 16 {
-        return Err(HostError::Rig(format!(
-            "only {} sled acceleration samples were received: nothing to judge",
-            s.len()
-        )));
+        return Err(AnalysisError::TooShort {
+            what: "the measured sled acceleration (nothing to judge)",
+            needed: 16,
+            got: s.len(),
+        });
     }
     let t: Vec<f64> = s.iter().map(|p| p.0).collect();
     let g: Vec<f64> = s.iter().map(|p| p.1 / G).collect();
@@ -153,6 +160,17 @@ pub fn filtered_pulse_g(samples: &[(f64, f64)], dt_s: f64) -> Result<(f64, Vec<f
         &FilterOptions::default(),
     )?;
     Ok((base.start_s, f.values))
+}
+
+/// What a shot of `pulse` is judged by: the test's rule if it names one,
+/// else the pulse's own (a regulatory pulse), else tracking of its shape.
+/// The host's plan and the report both choose here.
+pub fn for_pulse(test_rule: Option<AcceptanceRule>, pulse: &sled_pulse::Pulse) -> Acceptance {
+    Acceptance::choose(
+        test_rule.or_else(|| pulse.acceptance.clone()),
+        &pulse.id,
+        &pulse.shape,
+    )
 }
 
 /// Judges the measured pulse.
@@ -203,6 +221,7 @@ pub fn judge(acceptance: &Acceptance, samples: &[(f64, f64)], dt_s: f64) -> Resu
                 delta_v_mps: a.delta_v_mps.measured,
                 checks,
                 invalid: None,
+                detail: Some(a),
             })
         }
         Acceptance::Tracking {
@@ -260,6 +279,7 @@ pub fn judge(acceptance: &Acceptance, samples: &[(f64, f64)], dt_s: f64) -> Resu
                 delta_v_mps: m_dv,
                 checks,
                 invalid: None,
+                detail: None,
             })
         }
     }
