@@ -56,6 +56,29 @@ impl LoadLimiter {
     pub fn force_n(&self, preset: &SeatPreset) -> f64 {
         self.force_lbf(preset) * POUND_FORCE_N
     }
+
+    /// A setting from a quantity: a force, or an acceleration read as G's
+    /// of passenger-plus-seat weight (`25 g`). The one reading of a typed
+    /// load-limiter setting, for test files and the command line alike.
+    pub fn from_quantity(q: &sled_units::Quantity) -> LoadLimiter {
+        if q.dimension() == Dimension::FORCE {
+            LoadLimiter::Force {
+                newtons: q.value_si(),
+            }
+        } else {
+            LoadLimiter::Gs(q.value_si() / sled_units::constants::STANDARD_GRAVITY_MPS2)
+        }
+    }
+
+    /// The setting in the simulator's terms (lbf, or G's as written). The
+    /// one conversion: the host's scenario, the mock rig and `sledctl sim`
+    /// all call it.
+    pub fn model(&self) -> sled_model::LoadLimiter {
+        match *self {
+            LoadLimiter::Force { newtons } => sled_model::LoadLimiter::Lbf(newtons / POUND_FORCE_N),
+            LoadLimiter::Gs(g) => sled_model::LoadLimiter::G(g),
+        }
+    }
 }
 
 /// Which seat preset a test uses.
@@ -203,15 +226,7 @@ pub(crate) fn parse(
         _ => SeatRef::File(s.value.clone()),
     });
 
-    let load_limiter = ll.as_ref().map(|q| {
-        if q.value.dimension() == Dimension::FORCE {
-            LoadLimiter::Force {
-                newtons: q.value.value_si(),
-            }
-        } else {
-            LoadLimiter::Gs(q.value.value_si() / sled_units::constants::STANDARD_GRAVITY_MPS2)
-        }
-    });
+    let load_limiter = ll.as_ref().map(|q| LoadLimiter::from_quantity(&q.value));
     match (&load_limiter, &ll) {
         (Some(LoadLimiter::Force { .. }), Some(q)) => {
             let v = crate::walk::Located {

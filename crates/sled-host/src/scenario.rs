@@ -5,9 +5,8 @@
 //! [`Scenario`] in the report's units (lb, in). This is the one place the
 //! two meet.
 
-use sled_config::{LoadLimiter as ConfigLimiter, SeatPreset, TestConfig};
-use sled_model::{Harness, LoadLimiter, Model, Scenario, SeatParams};
-use sled_units::constants::POUND_FORCE_N;
+use sled_config::{SeatPreset, TestConfig};
+use sled_model::{Harness, Model, Scenario, SeatParams};
 
 use crate::error::Result;
 
@@ -16,12 +15,8 @@ use crate::error::Result;
 pub fn model_inputs(test: &TestConfig, preset: &SeatPreset) -> Result<(SeatParams, Scenario)> {
     let seat = test.seat_with_overrides(preset);
     let params = SeatParams::from_codes(seat.values.iter().map(|(k, v)| (*k, *v)))?;
-    let load_limiter = match test.load_limiter {
-        ConfigLimiter::Force { newtons } => LoadLimiter::Lbf(newtons / POUND_FORCE_N),
-        ConfigLimiter::Gs(n) => LoadLimiter::G(n),
-    };
     let scenario = Scenario {
-        load_limiter,
+        load_limiter: test.load_limiter.model(),
         belt_slack_in: test.belt_slack_in(),
         harness: test.harness.then(|| Harness {
             slack_in: test.harness_slack_in(),
@@ -43,6 +38,7 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
     use sled_config::builtin;
+    use sled_model::LoadLimiter;
     use sled_model::table2::Column;
 
     #[test]

@@ -32,9 +32,9 @@ use std::path::Path;
 use sled_config::mock::{FaultSpec, MockSection, OutputSource, SensorSection};
 use sled_config::protocol::DaqLayout;
 use sled_config::{ChannelSource, NodeKind, RigConfig, SeatPreset, TestConfig};
-use sled_model::{Harness, LoadLimiter, Scenario, SeatParams};
+use sled_model::{Harness, Scenario, SeatParams};
 use sled_units::Dimension;
-use sled_units::constants::{INCH_M, POUND_FORCE_N, STANDARD_GRAVITY_MPS2 as G};
+use sled_units::constants::{INCH_M, STANDARD_GRAVITY_MPS2 as G};
 
 use crate::Error;
 use crate::channels::{Pick, pick, source_of};
@@ -368,14 +368,8 @@ fn seat_setup(
     let (preset, mut scenario) = match test {
         Some(ts) => {
             let preset = ts.test.seat_with_overrides(&ts.preset);
-            let ll = match ts.test.load_limiter {
-                sled_config::LoadLimiter::Force { newtons } => {
-                    LoadLimiter::Lbf(newtons / POUND_FORCE_N)
-                }
-                sled_config::LoadLimiter::Gs(g) => LoadLimiter::G(g),
-            };
             let scenario = Scenario {
-                load_limiter: ll,
+                load_limiter: ts.test.load_limiter.model(),
                 belt_slack_in: ts.test.belt_slack_in(),
                 harness: ts.test.harness.then(|| Harness {
                     slack_in: ts.test.harness_slack_in(),
@@ -401,12 +395,7 @@ fn seat_setup(
     // rig's perturbation applies to both.
     let own = test.is_none();
     if let Some(ll) = sec.load_limiter.filter(|_| own) {
-        scenario.load_limiter = match ll {
-            sled_config::LoadLimiter::Force { newtons } => {
-                LoadLimiter::Lbf(newtons / POUND_FORCE_N)
-            }
-            sled_config::LoadLimiter::Gs(g) => LoadLimiter::G(g),
-        };
+        scenario.load_limiter = ll.model();
     }
     if let Some(q) = sec.quo.filter(|_| own) {
         scenario.quo = q;

@@ -33,6 +33,6 @@ pub use integrate::{IntState, Method, Stats};
 pub use model::{
     CushionAngle, DamperIntegration, FloorAccel, Forces, FrictionSlip, History, Model,
 };
-pub use output::{CHANNELS, DesignVariables, Peak, Peaks, Sample, UNITS};
+pub use output::{CHANNELS, DesignVariables, Peak, Peaks, Sample, UNITS, Variable, format_value};
 pub use params::{G_IN_S2, Harness, LoadLimiter, Scenario, SeatLaw, SeatParams};
 pub use sim::{FloorInput, PulseInput, RunOptions, Stream, StreamState, Trace, Triangle, run};

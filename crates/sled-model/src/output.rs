@@ -327,20 +327,122 @@ pub struct DesignVariables {
     pub belt_stretch_in: f64,
 }
 
+/// One design variable as files and people name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Variable {
+    /// Field name with its unit suffix (`belt_load_lbf`), as in CSV and JSON.
+    pub name: &'static str,
+    /// Plain words (`seat belt load`), for tables and plot titles.
+    pub words: &'static str,
+    /// The report's figure-caption words (`Seat Belt Load`).
+    pub caption: &'static str,
+    /// The report's unit (`in`, `lb`, `G`, `in/s`).
+    pub unit: &'static str,
+}
+
+impl Variable {
+    /// A value of this variable with its unit, as many decimals as the unit
+    /// deserves ([`format_value`]).
+    pub fn format(&self, value: f64) -> String {
+        format_value(value, self.unit)
+    }
+
+    /// Axis label: words and unit (`seat belt load (lb)`).
+    pub fn axis_label(&self) -> String {
+        format!("{} ({})", self.words, self.unit)
+    }
+}
+
+/// A value with its unit and as many decimals as the unit deserves: two for
+/// inches, one for G, none for pounds, in/s and the rest.
+pub fn format_value(value: f64, unit: &str) -> String {
+    match unit {
+        "in" => format!("{value:.2} {unit}"),
+        "G" => format!("{value:.1} {unit}"),
+        _ => format!("{value:.0} {unit}"),
+    }
+}
+
+/// Names of `table`, in its order (for [`DesignVariables::NAMES`]).
+const fn names_of(table: &[Variable; 10]) -> [&'static str; 10] {
+    let mut out = [""; 10];
+    let mut i = 0;
+    while i < 10 {
+        out[i] = table[i].name;
+        i += 1;
+    }
+    out
+}
+
 impl DesignVariables {
-    /// Names (with units), in the report's order, then harness and belt stretch.
-    pub const NAMES: [&'static str; 10] = [
-        "seat_displacement_in",
-        "belt_load_lbf",
-        "front_leg_vertical_lbf",
-        "rear_leg_vertical_lbf",
-        "horizontal_seat_lbf",
-        "pelvis_displacement_in",
-        "pelvis_decel_g",
-        "head_velocity_ips",
-        "harness_load_lbf",
-        "belt_stretch_in",
+    /// The design variables in the report's order, then harness load and
+    /// belt stretch: the one table of their names, words and units.
+    pub const TABLE: [Variable; 10] = [
+        Variable {
+            name: "seat_displacement_in",
+            words: "seat displacement",
+            caption: "Seat Displacement",
+            unit: "in",
+        },
+        Variable {
+            name: "belt_load_lbf",
+            words: "seat belt load",
+            caption: "Seat Belt Load",
+            unit: "lb",
+        },
+        Variable {
+            name: "front_leg_vertical_lbf",
+            words: "front-leg vertical reaction",
+            caption: "Vertical Reaction on Front Seat Legs",
+            unit: "lb",
+        },
+        Variable {
+            name: "rear_leg_vertical_lbf",
+            words: "rear-leg vertical reaction",
+            caption: "Vertical Reaction on Rear Seat Legs",
+            unit: "lb",
+        },
+        Variable {
+            name: "horizontal_seat_lbf",
+            words: "horizontal seat reaction",
+            caption: "Horizontal Reaction on Seat Legs",
+            unit: "lb",
+        },
+        Variable {
+            name: "pelvis_displacement_in",
+            words: "pelvic displacement w.r.t. seat",
+            caption: "Longitudinal Pelvic Displacement With Respect to Seat",
+            unit: "in",
+        },
+        Variable {
+            name: "pelvis_decel_g",
+            words: "pelvic deceleration",
+            caption: "Longitudinal Pelvic Deceleration",
+            unit: "G",
+        },
+        Variable {
+            name: "head_velocity_ips",
+            words: "head velocity",
+            caption: "Head Velocity",
+            unit: "in/s",
+        },
+        Variable {
+            name: "harness_load_lbf",
+            words: "shoulder-harness load",
+            caption: "Shoulder Harness Load",
+            unit: "lb",
+        },
+        Variable {
+            name: "belt_stretch_in",
+            words: "seat belt stretch",
+            caption: "Seat Belt Stretch",
+            unit: "in",
+        },
     ];
+
+    /// Names (with units), in the report's order, then harness and belt
+    /// stretch: [`DesignVariables::TABLE`]'s names.
+    pub const NAMES: [&'static str; 10] = names_of(&DesignVariables::TABLE);
 
     /// Values in the order of [`DesignVariables::NAMES`].
     pub fn values(&self) -> [f64; 10] {
@@ -480,6 +582,31 @@ mod tests {
         for c in CHANNELS {
             assert!(seen.insert(*c), "duplicate channel {c}");
         }
+    }
+
+    #[test]
+    fn the_design_table_names_the_fields_in_order() {
+        // Each name's unit suffix agrees with its unit, and the names are
+        // those of the struct's fields in the order of `values`.
+        let suffix_unit = |n: &str| match n.rsplit_once('_').map(|(_, u)| u) {
+            Some("in") => "in",
+            Some("lbf") => "lb",
+            Some("g") => "G",
+            Some("ips") => "in/s",
+            _ => "?",
+        };
+        for v in DesignVariables::TABLE {
+            assert_eq!(suffix_unit(v.name), v.unit, "{}", v.name);
+        }
+        let d = DesignVariables {
+            belt_load_lbf: 1.0,
+            ..DesignVariables::default()
+        };
+        assert_eq!(d.values()[DesignVariables::index_of("belt_load_lbf").unwrap()], 1.0);
+        assert_eq!(DesignVariables::NAMES[9], "belt_stretch_in");
+        assert_eq!(DesignVariables::TABLE[1].format(5660.4), "5660 lb");
+        assert_eq!(DesignVariables::TABLE[0].format(1.234), "1.23 in");
+        assert_eq!(DesignVariables::TABLE[6].format(31.26), "31.3 G");
     }
 
     #[test]

@@ -427,7 +427,7 @@ fn parse_seat(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> SeatSection {
             };
             if q.value.dimension() == Dimension::FORCE {
                 check_range(ctx, &t.field("load_limiter"), &v, 1.0, 200e3, "lbf", "")
-                    .then_some(LoadLimiter::Force { newtons: v.value })
+                    .then(|| LoadLimiter::from_quantity(&q.value))
             } else {
                 let g = sled_units::constants::STANDARD_GRAVITY_MPS2;
                 check_range(
@@ -439,7 +439,7 @@ fn parse_seat(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> SeatSection {
                     "g",
                     "",
                 )
-                .then_some(LoadLimiter::Gs(v.value / g))
+                .then(|| LoadLimiter::from_quantity(&q.value))
             }
         })
     } else {
