@@ -369,3 +369,38 @@ pub(crate) fn parse(
         limits,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn a_setting_reads_and_converts_one_way() {
+        let q = |t: &str| {
+            sled_units::parse_one_of(
+                t,
+                &[
+                    Expected::dim(Dimension::FORCE),
+                    Expected::dim(Dimension::ACCELERATION),
+                ],
+            )
+            .unwrap()
+        };
+        let f = LoadLimiter::from_quantity(&q("25 kN"));
+        assert_eq!(f, LoadLimiter::Force { newtons: 25e3 });
+        match f.model() {
+            sled_model::LoadLimiter::Lbf(v) => assert!((v - 25e3 / POUND_FORCE_N).abs() < 1e-9),
+            other => panic!("{other:?}"),
+        }
+        let g = LoadLimiter::from_quantity(&q("25 g"));
+        match g {
+            LoadLimiter::Gs(v) => assert!((v - 25.0).abs() < 1e-12, "{v}"),
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(g.model(), sled_model::LoadLimiter::G(v) if (v - 25.0).abs() < 1e-12));
+        // 5660 lbf is the same setting written either way.
+        let lbf = LoadLimiter::from_quantity(&q("5660 lbf")).model();
+        assert!(matches!(lbf, sled_model::LoadLimiter::Lbf(v) if (v - 5660.0).abs() < 1e-9));
+    }
+}

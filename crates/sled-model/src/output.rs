@@ -602,7 +602,10 @@ mod tests {
             belt_load_lbf: 1.0,
             ..DesignVariables::default()
         };
-        assert_eq!(d.values()[DesignVariables::index_of("belt_load_lbf").unwrap()], 1.0);
+        assert_eq!(
+            d.values()[DesignVariables::index_of("belt_load_lbf").unwrap()],
+            1.0
+        );
         assert_eq!(DesignVariables::NAMES[9], "belt_stretch_in");
         assert_eq!(DesignVariables::TABLE[1].format(5660.4), "5660 lb");
         assert_eq!(DesignVariables::TABLE[0].format(1.234), "1.23 in");

@@ -533,7 +533,10 @@ mod tests {
             .collect();
         assert_eq!(ids, ["fig83-90", "fig115-123"]);
         let e = selected(&groups, Some("fig12")).unwrap_err().to_string();
-        assert!(e.starts_with("--only `fig12`: not a group of Chapter 2"), "{e}");
+        assert!(
+            e.starts_with("--only `fig12`: not a group of Chapter 2"),
+            "{e}"
+        );
         assert!(selected(&groups, None).unwrap().iter().all(|s| *s));
     }
 }

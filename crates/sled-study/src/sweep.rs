@@ -760,7 +760,10 @@ mod tests {
         assert_eq!(plan.x, XAxis::LoadLimiter);
         let labels: Vec<&str> = plan.cases.iter().map(|c| c.label.as_str()).collect();
         assert!(labels[0].starts_with("fig17:1 seat A"), "{labels:?}");
-        assert!(labels[1].starts_with("fig17:1 seat A 3396 lbf"), "{labels:?}");
+        assert!(
+            labels[1].starts_with("fig17:1 seat A 3396 lbf"),
+            "{labels:?}"
+        );
         assert!(labels[2].starts_with("fig17:2 seat A"), "{labels:?}");
         assert!(labels[4].starts_with("fig17:1 seat B"), "{labels:?}");
     }
@@ -770,7 +773,10 @@ mod tests {
         let e = SweepRequest::from_text(&text(|t| t.pulses = Some("fig17:5..1".into())))
             .unwrap_err()
             .to_string();
-        assert_eq!(e, "--pulses `fig17:5..1`: a range is `fig17:1..5` (first ≤ last)");
+        assert_eq!(
+            e,
+            "--pulses `fig17:5..1`: a range is `fig17:1..5` (first ≤ last)"
+        );
         let e = SweepRequest::from_text(&text(|t| t.slack = Some("2in,-1in".into())))
             .unwrap_err()
             .to_string();

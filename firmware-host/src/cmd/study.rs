@@ -80,7 +80,8 @@ fn chapter2(args: Chapter2Args) -> Result<ExitCode> {
         interval_s: args.interval,
         threads: args.threads.map(usize::from),
     };
-    let n_runs = study::unique_runs(groups.iter().zip(&sel).filter_map(|(g, s)| s.then_some(g))).len();
+    let n_runs =
+        study::unique_runs(groups.iter().zip(&sel).filter_map(|(g, s)| s.then_some(g))).len();
     let bar = progress_bar(n_runs, args.json, "chapter 2");
     let run = chapter2::run(groups, sel, &req, &catalog, &bar_callback(&bar))?;
     bar.finish_and_clear();

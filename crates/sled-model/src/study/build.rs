@@ -228,7 +228,10 @@ pub(super) fn maxima_figures(
         .enumerate()
         .map(|(k, &v)| Figure {
             number: first + k as u32,
-            caption: format!("Maximum {} Versus {versus}", DesignVariables::TABLE[v].caption),
+            caption: format!(
+                "Maximum {} Versus {versus}",
+                DesignVariables::TABLE[v].caption
+            ),
             variable: v,
             plot: Plot::Maxima {
                 x,

@@ -1,8 +1,8 @@
 //! The maxima groups: against the load-limiter setting (Figures 43–50),
 //! against rise time (51–58) and the peak values (59–66).
 
-use super::*;
 use super::build::*;
+use super::*;
 
 /// Pulses 1–5 × the five settings on column A: `grid[pulse][setting]`.
 pub(super) fn pulses_by_settings(b: &mut Builder) -> Vec<Vec<usize>> {

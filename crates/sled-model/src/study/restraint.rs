@@ -1,8 +1,8 @@
 //! The restraint groups: belt slack (Figures 99–106 and 107–114) and the
 //! shoulder harness (115–123).
 
-use super::*;
 use super::build::*;
+use super::*;
 
 pub(super) const SLACKS_IN: [f64; 3] = [0.0, 2.0, 5.0];
 

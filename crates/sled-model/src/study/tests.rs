@@ -58,9 +58,7 @@ fn shared_runs_run_once() {
 fn vocabulary_helpers() {
     assert!((spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 30.0]) - 1.0).abs() < 1e-12);
     assert!((spearman(&[1.0, 2.0, 3.0], &[30.0, 20.0, 10.0]) + 1.0).abs() < 1e-12);
-    assert!(
-        (spearman(&[1.0, 2.0, 3.0, 4.0, 5.0], &[1.0, 3.0, 2.0, 4.0, 5.0]) - 0.9).abs() < 1e-12
-    );
+    assert!((spearman(&[1.0, 2.0, 3.0, 4.0, 5.0], &[1.0, 3.0, 2.0, 4.0, 5.0]) - 0.9).abs() < 1e-12);
     assert!((spread(&[90.0, 100.0]) - 0.1).abs() < 1e-12);
     assert!(within(35.6, 31.0, ABOUT) && !within(35.8, 31.0, ABOUT));
     // A hump, a fall, then the maximum: secondary; a rise to the maximum: primary.
@@ -95,8 +93,7 @@ fn synthetic(groups: &[Group], f: impl Fn(&RunSpec, usize) -> f64) -> Results {
                     let t = k as f64 * 1e-3;
                     let mut values = [0.0; 10];
                     for v in 0..10 {
-                        values[v] =
-                            peaks.design[v].value * (std::f64::consts::PI * t / 0.3).sin();
+                        values[v] = peaks.design[v].value * (std::f64::consts::PI * t / 0.3).sin();
                     }
                     DesignSample {
                         t_s: t,

@@ -1,8 +1,8 @@
 //! The time-history groups: triangular (Figures 18–26), trapezoidal
 //! (27–34) and sinusoidal (35–42) pulses.
 
-use super::*;
 use super::build::*;
+use super::*;
 
 pub(super) fn triangular_time() -> Group {
     const SETS: [f64; 3] = [3396.0, 5660.0, 7924.0];
@@ -37,7 +37,10 @@ pub(super) fn triangular_time() -> Group {
         for (s, &ll) in SETS.iter().enumerate() {
             figures.push(Figure {
                 number: 18 + 3 * k as u32 + s as u32,
-                caption: format!("{} Versus Time ({ll:.0} lb)", DesignVariables::TABLE[v].caption),
+                caption: format!(
+                    "{} Versus Time ({ll:.0} lb)",
+                    DesignVariables::TABLE[v].caption
+                ),
                 variable: v,
                 plot: Plot::Time {
                     runs: grid.iter().map(|p| p[s]).collect(),

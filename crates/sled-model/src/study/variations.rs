@@ -1,8 +1,8 @@
 //! Spikes on the pulse (Figures 67–74), repeated peaks (75–82), QUO
 //! (83–90) and passenger weight (91–98).
 
-use super::*;
 use super::build::*;
+use super::*;
 
 pub(super) fn spikes() -> Group {
     let mut b = Builder::new();
