@@ -42,8 +42,8 @@ use sled_pulse::{AcceptanceRule, Corridor, CorridorPoint};
 use crate::curve::{Curve, Polarity, TimeZeroRule, time_zero};
 use crate::error::{AnalysisError, Result};
 
-/// Standard gravity (m/s² per g).
-pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
+/// Standard gravity (m/s² per g), from `sled-units` (the one copy).
+pub use sled_units::STANDARD_GRAVITY_MPS2;
 /// One international foot (m).
 pub const FOOT_M: f64 = 0.3048;
 /// How far the tails of a pulse below the onset level may reach, as a

@@ -7,14 +7,12 @@
 //! - [`vbus`]: a userspace virtual bus with vcan semantics for machines
 //!   whose kernel has no SocketCAN, across processes, paced by bit time;
 //!   and the same bus in one process for unit tests.
-//! - [`asyncio::AsyncReceiver`]: frames as a tokio stream.
 //! - [`clock`]: the injected clock the whole project uses.
 //! - [`sim`]: what a node of a deterministic co-simulation looks like.
 //!
 //! Open a bus by name with [`open`]: `can0`, `vcan0`, or `vbus:NAME`
 //! (optionally `vbus:NAME?bitrate=500k&dbitrate=2M&fd=1&own=1`).
 
-pub mod asyncio;
 pub mod clock;
 pub mod player;
 pub mod sim;

@@ -425,31 +425,6 @@ fn manual_clock_makes_pacing_deterministic() {
 }
 
 #[test]
-fn async_receiver_delivers_to_tokio() {
-    let bus = inproc(unpaced());
-    let tx = bus.join(OpenOptions::default()).unwrap();
-    let rx = Arc::new(bus.join(OpenOptions::default()).unwrap());
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async move {
-        let mut stream = sled_can::asyncio::AsyncReceiver::spawn(rx, 16);
-        for i in 0..5u8 {
-            tx.send(&classic(0x700, &[i])).unwrap();
-        }
-        for i in 0..5u8 {
-            let r = tokio::time::timeout(Duration::from_secs(2), stream.recv())
-                .await
-                .unwrap()
-                .unwrap()
-                .unwrap();
-            assert_eq!(r.frame.data(), &[i]);
-        }
-    });
-}
-
-#[test]
 fn open_by_spec_shares_one_bus_between_handles() {
     let name = unique("spec");
     let spec = format!("vbus:{name}?bitrate=0");

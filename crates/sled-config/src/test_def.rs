@@ -229,8 +229,8 @@ pub(crate) fn parse(
                 ctx,
                 &t.field("load_limiter"),
                 &v,
-                0.1 * 9.80665,
-                100.0 * 9.80665,
+                0.1 * sled_units::STANDARD_GRAVITY_MPS2,
+                100.0 * sled_units::STANDARD_GRAVITY_MPS2,
                 "g",
                 "",
             );

@@ -20,10 +20,9 @@ use sled_analysis::{
     Cfc, Curve, FilterOptions, PulseRule, TimeZeroRule, filter_cfc, judge_pulse, time_zero,
 };
 use sled_pulse::{AcceptanceRule, Shape};
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 
 use crate::error::{HostError, Result};
-
-const G: f64 = 9.80665;
 
 /// Tolerances of the tracking rule.
 pub const TRACK_PEAK_FRACTION: f64 = 0.05;

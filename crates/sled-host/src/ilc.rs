@@ -195,7 +195,7 @@ mod tests {
                 } else {
                     0.0
                 };
-                g * 9.80665
+                g * sled_units::STANDARD_GRAVITY_MPS2
             })
             .collect()
     }

@@ -6,9 +6,9 @@
 //! Kinematics are SI (m, m/s, m/s²) along the thrust direction; channel
 //! values are in each channel's engineering unit.
 
-use crate::state::AbortReason;
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 
-const G: f64 = 9.80665;
+use crate::state::AbortReason;
 
 /// The limits in force during a shot.
 #[derive(Debug, Clone, PartialEq)]

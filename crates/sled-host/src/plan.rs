@@ -20,6 +20,7 @@ use sled_model::{Model, RunOptions, Stream};
 use sled_protocol::integrity::test_token;
 use sled_protocol::profile::ProfileUpload;
 use sled_pulse::{Profile, Pulse, profile};
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 use sled_units::convert_value;
 
 use crate::acceptance::Acceptance;
@@ -28,8 +29,6 @@ use crate::error::{HostError, Result};
 use crate::learned::Learned;
 use crate::limits::{self, Limits};
 use crate::lockstep::design_signals;
-
-const G: f64 = 9.80665;
 
 /// A configuration file as it was read: its name and its text (attached to
 /// the record as it was at the shot).

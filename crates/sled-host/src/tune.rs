@@ -18,15 +18,14 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 use sled_analysis::cfc::{Cfc, FilterOptions, filter_cfc};
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 
+use crate::cosim::CoSim;
 use crate::error::{HostError, Result};
 use crate::ilc::{self, ErrorNorms};
 use crate::learned::{self, FORMAT, Learned, ShotNorms};
 use crate::plan::Plan;
-use crate::cosim::CoSim;
 use crate::runner::{Observer, Outcome, RunOptions, ShotResult, run_shot, run_shot_cosim};
-
-const G: f64 = 9.80665;
 
 /// How tuning runs.
 #[derive(Debug, Clone)]

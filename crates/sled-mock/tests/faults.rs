@@ -294,7 +294,7 @@ fn a_short_track_ends_on_the_buffer() {
     let a_min = motion.iter().map(|(_, m)| m.accel_mps2).fold(0.0, f64::min);
     assert!(x_max > 4.0 && x_max < 4.6, "{x_max}");
     assert!(
-        a_min < -30.0 * 9.80665,
+        a_min < -30.0 * sled_units::STANDARD_GRAVITY_MPS2,
         "the buffer's deceleration: {a_min} m/s²"
     );
 }

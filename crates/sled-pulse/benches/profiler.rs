@@ -10,7 +10,7 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use sled_pulse::{RigLimits, Shape, profile};
 
-const G: f64 = 9.80665;
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 
 /// The mock rig's limits (rig-config/rigs/mock.toml) at a given control rate.
 fn mock(rate_hz: f64) -> RigLimits {

@@ -270,7 +270,8 @@ mod tests {
             Tabulated::from_csv("# a pulse\ntime_ms, accel_g\n0, 0\n100, 20\n200, 0\n").unwrap();
         assert!((t.duration_s() - 0.2).abs() < 1e-12);
         assert!((t.delta_v_gs() - 2.0).abs() < 1e-12);
-        let t = Tabulated::from_csv("t [s];a [m/s^2]\n0;0\n1;9.80665\n").unwrap();
+        let csv = format!("t [s];a [m/s^2]\n0;0\n1;{STANDARD_GRAVITY_MPS2}\n");
+        let t = Tabulated::from_csv(&csv).unwrap();
         assert!((t.accel_g(1.0) - 1.0).abs() < 1e-12);
     }
 

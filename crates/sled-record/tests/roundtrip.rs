@@ -33,7 +33,7 @@ fn frame(k: u64) -> CanFrame {
 
 fn accel(t: f64) -> f64 {
     if t < 0.2 {
-        20.0 * 9.80665 * (1.0 - (t - 0.1).abs() / 0.1)
+        20.0 * sled_units::STANDARD_GRAVITY_MPS2 * (1.0 - (t - 0.1).abs() / 0.1)
     } else {
         0.0
     }

@@ -31,6 +31,9 @@ mod error;
 mod quantity;
 pub mod unit;
 
+/// Standard gravity, m/s²: the one copy every crate uses (also
+/// `constants::STANDARD_GRAVITY_MPS2`).
+pub use constants::STANDARD_GRAVITY_MPS2;
 pub use dimension::Dimension;
 pub use error::UnitError;
 pub use quantity::{Expected, Quantity, convert, convert_value, parse_as, parse_in, parse_one_of};

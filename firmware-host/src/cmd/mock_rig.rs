@@ -108,7 +108,7 @@ fn banner(cfg: &MockConfig) -> String {
         p.valve_damping,
         p.coulomb_friction,
         p.viscous_n_s_per_m,
-        p.brake_capacity_n / p.moving_mass_kg / 9.80665,
+        p.brake_capacity_n / p.moving_mass_kg / sled_units::STANDARD_GRAVITY_MPS2,
         p.stroke_m
     );
     for d in &cfg.daqs {

@@ -944,8 +944,9 @@ impl Vbus {
 
     /// Test hook: takes the bus lock and never releases it (the caller is
     /// about to be killed), to prove that a dead lock holder does not wedge
-    /// the bus.
-    #[doc(hidden)]
+    /// the bus. Only with the `test-hooks` feature, which only this crate's
+    /// own tests turn on.
+    #[cfg(feature = "test-hooks")]
     pub fn debug_hold_lock_forever(&self) -> Result<(), Error> {
         let g = self.lock()?;
         std::mem::forget(g);
