@@ -110,7 +110,7 @@ impl SocketCan {
                 return Err(Error::Io {
                     bus: name,
                     op: "create a CAN socket",
-                    source: io::Error::from_raw_os_error(e),
+                    cause: io::Error::from_raw_os_error(e),
                 });
             }
             Ok(()) => {}
@@ -128,7 +128,7 @@ impl SocketCan {
                     _ => Error::Io {
                         bus: name,
                         op: "open the CAN socket",
-                        source: e,
+                        cause: e,
                     },
                 });
             }
@@ -144,7 +144,7 @@ impl SocketCan {
                 .ok_or_else(|| Error::Io {
                     bus: name.clone(),
                     op: "read the interface MTU",
-                    source: e,
+                    cause: e,
                 })?,
         };
         if mtu != CAN_MTU && mtu != CANFD_MTU {
@@ -157,7 +157,7 @@ impl SocketCan {
             r.map_err(|e| Error::Io {
                 bus: name.clone(),
                 op,
-                source: e,
+                cause: e,
             })
         };
         setup("set non-blocking", sock.set_nonblocking(true))?;
@@ -198,7 +198,7 @@ impl SocketCan {
             _ => Error::Io {
                 bus: self.iface.clone(),
                 op,
-                source: e,
+                cause: e,
             },
         }
     }
@@ -309,7 +309,7 @@ impl SocketCan {
                 return Err(Error::Io {
                     bus: self.iface.clone(),
                     op: "receive",
-                    source: io::Error::new(
+                    cause: io::Error::new(
                         io::ErrorKind::InvalidData,
                         format!("{n}-byte read is neither a CAN nor a CAN FD frame"),
                     ),

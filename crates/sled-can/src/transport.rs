@@ -305,11 +305,13 @@ pub enum Error {
     BadSpec { spec: String, reason: String },
     #[error("{bus}: {reason}")]
     Vbus { bus: String, reason: String },
-    #[error("{bus}: {op}: {source}")]
+    /// The OS error is in the text and not also a `source`: a chain printer
+    /// (anyhow's `{:#}`) would print it twice.
+    #[error("{bus}: {op}: {cause}")]
     Io {
         bus: String,
         op: &'static str,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error(transparent)]
     Protocol(#[from] sled_protocol::Error),

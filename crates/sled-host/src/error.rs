@@ -3,6 +3,12 @@
 use std::path::PathBuf;
 
 /// Everything that can stop the host from planning or running a shot.
+///
+/// A variant that wraps another error shows the cause in its text and does
+/// not return it as `source()` as well: a chain printer (anyhow's `{:#}`)
+/// would print it twice, and the runner logs these errors with `{}` into the
+/// record's events, where the cause must not go missing. (`Thread` is the
+/// exception: its cause is its `source` only.)
 #[derive(Debug, thiserror::Error)]
 pub enum HostError {
     /// A configuration that does not validate (or does not fit this
@@ -10,30 +16,28 @@ pub enum HostError {
     #[error("{file}: {why}")]
     Config { file: String, why: String },
     #[error("the profile cannot be built: {0}")]
-    Profile(#[from] sled_pulse::PulseError),
+    Profile(sled_pulse::PulseError),
     #[error("the simulator: {0}")]
-    Model(#[from] sled_model::ModelError),
+    Model(sled_model::ModelError),
     #[error("the CAN protocol: {0}")]
-    Protocol(#[from] sled_protocol::Error),
+    Protocol(sled_protocol::Error),
     #[error("the CAN bus: {0}")]
-    Can(#[from] sled_can::Error),
-    /// Not a `source` as well: its text is in the message, and a chain printer (anyhow's
-    /// `{:#}`) would print it twice.
+    Can(sled_can::Error),
     #[error("the record: {0}")]
     Record(sled_record::RecordError),
     #[error("the analysis: {0}")]
-    Analysis(#[from] sled_analysis::AnalysisError),
+    Analysis(sled_analysis::AnalysisError),
     #[error("the learning update: {0}")]
-    Ilc(#[from] crate::ilc::IlcError),
-    #[error("{path}: {what}: {source}")]
+    Ilc(crate::ilc::IlcError),
+    #[error("{path}: {what}: {cause}")]
     Io {
         path: PathBuf,
         what: &'static str,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("{path}: {why}")]
     Learned { path: PathBuf, why: String },
-    #[error("starting the {what} thread: {source}")]
+    #[error("starting the {what} thread")]
     Thread {
         what: &'static str,
         source: std::io::Error,
@@ -47,11 +51,26 @@ pub enum HostError {
 /// Shorthand for results of this crate.
 pub type Result<T, E = HostError> = std::result::Result<T, E>;
 
-impl From<sled_record::RecordError> for HostError {
-    fn from(e: sled_record::RecordError) -> Self {
-        HostError::Record(e)
-    }
+/// `From` for the wrapping variants (by hand: thiserror's `#[from]` would
+/// make the wrapped error a `source` too).
+macro_rules! wraps {
+    ($($variant:ident($ty:ty)),* $(,)?) => {$(
+        impl From<$ty> for HostError {
+            fn from(e: $ty) -> Self {
+                HostError::$variant(e)
+            }
+        }
+    )*};
 }
+wraps!(
+    Profile(sled_pulse::PulseError),
+    Model(sled_model::ModelError),
+    Protocol(sled_protocol::Error),
+    Can(sled_can::Error),
+    Record(sled_record::RecordError),
+    Analysis(sled_analysis::AnalysisError),
+    Ilc(crate::ilc::IlcError),
+);
 
 impl HostError {
     pub(crate) fn config(file: impl Into<String>, why: impl Into<String>) -> Self {
@@ -89,5 +108,37 @@ mod tests {
         assert_eq!(text.matches("No space left on device").count(), 1, "{text}");
         assert_eq!(text.matches("/data/shot.mcap.partial").count(), 1, "{text}");
         assert!(text.starts_with("the record: "), "{text}");
+    }
+
+    #[test]
+    fn every_wrapped_cause_is_printed_once() {
+        // Two levels of wrapping: the bus error wraps the OS error.
+        let e = HostError::from(sled_can::Error::Io {
+            bus: "vcan0".into(),
+            op: "binding",
+            cause: std::io::Error::from_raw_os_error(19),
+        });
+        let text = chain_text(&e);
+        assert_eq!(text.matches("No such device").count(), 1, "{text}");
+        assert_eq!(text.matches("vcan0").count(), 1, "{text}");
+        assert!(text.starts_with("the CAN bus: vcan0: binding: "), "{text}");
+        // `{}` alone keeps the cause too (the runner logs errors that way).
+        assert!(e.to_string().contains("No such device"), "{e}");
+
+        let e = HostError::Io {
+            path: "/data/learned.json".into(),
+            what: "writing the learned command",
+            cause: std::io::Error::from_raw_os_error(28),
+        };
+        let text = chain_text(&e);
+        assert_eq!(text.matches("No space left on device").count(), 1, "{text}");
+
+        let e = HostError::Thread {
+            what: "control",
+            source: std::io::Error::from_raw_os_error(11),
+        };
+        let text = chain_text(&e);
+        assert_eq!(text.matches("temporarily unavailable").count(), 1, "{text}");
+        assert!(text.starts_with("starting the control thread: "), "{text}");
     }
 }

@@ -78,11 +78,11 @@ impl Learned {
         let text = match std::fs::read_to_string(path) {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => {
+            Err(cause) => {
                 return Err(HostError::Io {
                     path: path.to_path_buf(),
                     what: "reading the learned command",
-                    source,
+                    cause,
                 });
             }
         };
@@ -101,10 +101,10 @@ impl Learned {
 
     /// Writes it (to a temporary file renamed into place).
     pub fn save(&self, path: &Path) -> Result<()> {
-        let io = |what, source| HostError::Io {
+        let io = |what, cause| HostError::Io {
             path: path.to_path_buf(),
             what,
-            source,
+            cause,
         };
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(|e| io("creating the directory", e))?;

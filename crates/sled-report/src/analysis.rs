@@ -1149,15 +1149,15 @@ fn head_impact(
     let choice = options.cushion;
     let foam = FoamCurve::table_vii(choice.foam).map_err(|e| ReportError::Design {
         context: format!("cushion foam {}", choice.foam),
-        source: e,
+        cause: e,
     })?;
     let cushion = Cushion::new(foam, choice.thickness_in).map_err(|e| ReportError::Design {
         context: "cushion".into(),
-        source: e,
+        cause: e,
     })?;
     let head = Head::with_k(choice.head_k).map_err(|e| ReportError::Design {
         context: "head".into(),
-        source: e,
+        cause: e,
     })?;
     let settings = ImpactSettings::default();
     let mut checks = Vec::new();
@@ -1173,7 +1173,7 @@ fn head_impact(
         let check = check_head_velocity(v, &cushion, &head, &settings).map_err(|e| {
             ReportError::Design {
                 context: format!("head velocity check ({source})"),
-                source: e,
+                cause: e,
             }
         })?;
         checks.push(HeadCheck {

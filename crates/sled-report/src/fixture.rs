@@ -133,7 +133,7 @@ impl Grid {
 fn config(e: sled_config::ConfigError) -> ReportError {
     ReportError::Config {
         context: "the fixture's shipped configuration".into(),
-        source: e,
+        cause: e,
     }
 }
 

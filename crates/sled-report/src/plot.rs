@@ -83,12 +83,13 @@ pub enum PlotError {
     #[error("PNG encoding failed: {0}")]
     Encode(String),
     /// Writing the file failed.
-    #[error("cannot write {}: {source}", path.display())]
+    /// (The cause is in the text, so it is not also a `source`.)
+    #[error("cannot write {}: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
 }
 
@@ -304,9 +305,9 @@ impl LineChart {
             ImageFormat::Svg => self.render_svg()?.into_bytes(),
             ImageFormat::Png => self.render_png()?,
         };
-        std::fs::write(path, bytes).map_err(|source| PlotError::Io {
+        std::fs::write(path, bytes).map_err(|cause| PlotError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })
     }
 

@@ -353,7 +353,7 @@ impl Vbus {
         Error::Io {
             bus: self.name.clone(),
             op,
-            source: e,
+            cause: e,
         }
     }
 
@@ -372,7 +372,7 @@ impl Vbus {
         let io_err = |op, e| Error::Io {
             bus: display.clone(),
             op,
-            source: e,
+            cause: e,
         };
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(|e| io_err("create the bus directory", e))?;
@@ -408,7 +408,7 @@ impl Vbus {
         let io_err = |op, e| Error::Io {
             bus: display.to_string(),
             op,
-            source: e,
+            cause: e,
         };
         let tmp = path.with_extension(format!(
             "tmp.{}.{}",
@@ -539,12 +539,12 @@ impl Vbus {
         let map = sys::Mapping::anonymous(LAYOUT_SIZE).map_err(|e| Error::Io {
             bus: "inproc".into(),
             op: "map memory",
-            source: e,
+            cause: e,
         })?;
         Self::init(&map, config).map_err(|e| Error::Io {
             bus: "inproc".into(),
             op: "initialise the bus lock",
-            source: e,
+            cause: e,
         })?;
         Ok(Arc::new(Vbus {
             name: "inproc".into(),
@@ -565,7 +565,7 @@ impl Vbus {
             Err(e) => Err(Error::Io {
                 bus: format!("vbus:{name}"),
                 op: "remove the bus file",
-                source: e,
+                cause: e,
             }),
         }
     }
