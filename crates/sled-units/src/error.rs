@@ -54,4 +54,12 @@ pub enum UnitError {
         /// The text as given.
         text: String,
     },
+    /// The value is outside what the field allows.
+    #[error("`{text}`: {why}")]
+    OutOfRange {
+        /// The text as given.
+        text: String,
+        /// What the field allows.
+        why: String,
+    },
 }

@@ -36,5 +36,8 @@ pub mod unit;
 pub use constants::STANDARD_GRAVITY_MPS2;
 pub use dimension::Dimension;
 pub use error::UnitError;
-pub use quantity::{Expected, Quantity, convert, convert_value, parse_as, parse_in, parse_one_of};
+pub use quantity::{
+    Expected, Quantity, convert, convert_value, parse_as, parse_bit_rate_bps, parse_in,
+    parse_in_or_bare, parse_one_of,
+};
 pub use unit::Unit;

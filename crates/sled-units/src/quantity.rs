@@ -319,6 +319,63 @@ pub fn parse_in(text: &str, unit: &str) -> Result<f64, UnitError> {
     Ok(value * (written.scale() / target.scale()))
 }
 
+/// Reads `text` as a value in `unit`, as [`parse_in`] does, except that a
+/// bare number is already in `unit` (a command line whose plain numbers are
+/// in the report's units: `--t 0.125` is 0.125 in). Messages say what is
+/// expected in `expected`'s words. A value written in `unit` itself comes
+/// back exactly.
+pub fn parse_in_or_bare(text: &str, unit: &str, expected: &Expected) -> Result<f64, UnitError> {
+    let target = Unit::parse_for(unit, expected.dimension())?;
+    let (value, unit_text) = split_number(text)?;
+    if unit_text.is_empty() {
+        return Ok(value);
+    }
+    let written = Unit::parse_for(unit_text, target.dimension())?;
+    if written.dimension() != target.dimension() {
+        return Err(UnitError::WrongDimension {
+            expected: expected.describe().to_string(),
+            got: format!("{} (`{}`)", written.dimension().describe(), text.trim()),
+        });
+    }
+    Ok(value * (written.scale() / target.scale()))
+}
+
+/// Reads a CAN bit rate in bit/s: `1 Mbit/s`, `500 kbit/s`, `500kbps`, the
+/// shorthand of `ip link` and bus specs (`1M`, `500k`), or a bare number of
+/// bit/s (`500000`). It must be above zero.
+pub fn parse_bit_rate_bps(text: &str) -> Result<f64, UnitError> {
+    let t = text.trim();
+    // The shorthand is an SI prefix alone; `m` is read as `M` as people write it.
+    let spelled = match t.strip_suffix(['M', 'm']) {
+        Some(n) if n.ends_with(|c: char| c.is_ascii_digit() || c == '.') => format!("{n} Mbit/s"),
+        _ => match t.strip_suffix(['k', 'K']) {
+            Some(n) if n.ends_with(|c: char| c.is_ascii_digit() || c == '.') => {
+                format!("{n} kbit/s")
+            }
+            _ => t.to_string(),
+        },
+    };
+    let expected = Expected::described(
+        Dimension::DATA_RATE,
+        "a bit rate (1M, 500k, 500 kbit/s, 2000000)",
+        "bit/s",
+    );
+    let bps = parse_in_or_bare(&spelled, "bit/s", &expected).map_err(|e| match e {
+        // Say it in the words the user wrote.
+        UnitError::NotAQuantity { .. } => UnitError::NotAQuantity {
+            text: t.to_string(),
+        },
+        e => e,
+    })?;
+    if bps <= 0.0 {
+        return Err(UnitError::OutOfRange {
+            text: t.to_string(),
+            why: "a bit rate must be above 0".to_string(),
+        });
+    }
+    Ok(bps)
+}
+
 /// The value of `q` in `unit`. The unit must have the same dimension; `lb`
 /// in `unit` is pound-mass where `q` is a mass-like quantity only that fits.
 pub fn convert(q: Quantity, unit: &str) -> Result<f64, UnitError> {
@@ -479,5 +536,54 @@ mod tests {
             Quantity::parse("1e999 N"),
             Err(UnitError::NotFinite { .. })
         ));
+    }
+
+    #[test]
+    fn bare_numbers_in_the_default_unit() {
+        let len = Expected::dim(Dimension::LENGTH);
+        assert_eq!(parse_in_or_bare("0.125", "in", &len).unwrap(), 0.125);
+        assert_eq!(parse_in_or_bare("0.125in", "in", &len).unwrap(), 0.125);
+        assert_eq!(parse_in_or_bare("15 in", "in", &len).unwrap(), 15.0);
+        assert!(close(
+            parse_in_or_bare("3.175mm", "in", &len).unwrap(),
+            0.125
+        ));
+        let e = parse_in_or_bare("3psi", "in", &len)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "expected a length (in, mm, m), got a pressure (`3psi`)");
+        let p = Expected::dim(Dimension::PRESSURE);
+        assert_eq!(parse_in_or_bare("10e6psi", "psi", &p).unwrap(), 1.0e7);
+        assert!(close(parse_in_or_bare("35ksi", "psi", &p).unwrap(), 35e3));
+        assert!((parse_in_or_bare("68.9476GPa", "psi", &p).unwrap() / 1.0e7 - 1.0).abs() < 1e-6);
+        let v = Expected::dim(Dimension::VELOCITY);
+        assert!(close(parse_in_or_bare("20mph", "in/s", &v).unwrap(), 352.0));
+        let w = Expected::dim(Dimension::FORCE);
+        assert_eq!(parse_in_or_bare("12.3lb", "lbf", &w).unwrap(), 12.3);
+        let k = Expected::dim(Dimension::MOMENT / Dimension::ANGLE);
+        assert!(close(
+            parse_in_or_bare("50000in*lb/rad", "lb*in/rad", &k).unwrap(),
+            50_000.0
+        ));
+        assert!(matches!(
+            parse_in_or_bare("abc", "in", &len),
+            Err(UnitError::NotAQuantity { .. })
+        ));
+    }
+
+    #[test]
+    fn bit_rates() {
+        assert_eq!(parse_bit_rate_bps("1M").unwrap(), 1e6);
+        assert_eq!(parse_bit_rate_bps("500k").unwrap(), 500e3);
+        assert_eq!(parse_bit_rate_bps("5000000").unwrap(), 5e6);
+        assert_eq!(parse_bit_rate_bps("500 kbit/s").unwrap(), 500e3);
+        assert_eq!(parse_bit_rate_bps("2Mbps").unwrap(), 2e6);
+        assert!(matches!(
+            parse_bit_rate_bps("fast"),
+            Err(UnitError::NotAQuantity { .. })
+        ));
+        assert!(parse_bit_rate_bps("0").is_err());
+        assert!(parse_bit_rate_bps("-1M").is_err());
+        assert!(parse_bit_rate_bps("1 ms").is_err());
     }
 }

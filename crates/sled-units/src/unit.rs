@@ -47,6 +47,8 @@ const SYMBOLS: &[Symbol] = &[
     s(&["um", "µm", "μm"], 1e-6, Dimension::LENGTH),
     s(&["in", "inch", "inches"], INCH_M, Dimension::LENGTH),
     s(&["ft", "feet", "foot"], FOOT_M, Dimension::LENGTH),
+    // velocity written as one symbol (exact: 5280 ft per 3600 s)
+    s(&["mph"], 5280.0 * FOOT_M / 3600.0, Dimension::VELOCITY),
     // time
     s(&["s", "sec"], 1.0, Dimension::TIME),
     s(&["ms", "msec"], 1e-3, Dimension::TIME),
@@ -104,7 +106,11 @@ const SYMBOLS: &[Symbol] = &[
     s(&["Pa"], 1.0, Dimension::PRESSURE),
     s(&["kPa"], 1e3, Dimension::PRESSURE),
     s(&["MPa"], 1e6, Dimension::PRESSURE),
+    s(&["GPa"], 1e9, Dimension::PRESSURE),
     s(&["psi"], PSI_PA, Dimension::PRESSURE),
+    // material strengths and moduli (`35ksi`, `10Msi`)
+    s(&["ksi"], 1e3 * PSI_PA, Dimension::PRESSURE),
+    s(&["Msi"], 1e6 * PSI_PA, Dimension::PRESSURE),
     // electric potential
     s(&["V"], 1.0, Dimension::VOLTAGE),
     s(&["mV"], 1e-3, Dimension::VOLTAGE),
@@ -334,12 +340,14 @@ fn hint_for(name: &str) -> String {
         "Gs" | "gs" | "gees" => "; write `g` (standard gravity)",
         "lbs." | "pound" | "pounds" => "; write `lbf` for a force or `lb` for a weight",
         "Nm" => "; write `N*m`",
-        "mph" | "kph" | "kmh" => "; write `m/s`, `ft/s` or `km/h`",
+        "kph" | "kmh" => "; write `km/h`, `m/s` or `ft/s`",
         "kbit_s" | "Mbit_s" => "; write `kbit/s` or `Mbit/s`",
         "KHz" | "khz" => "; write `kHz`",
         "hz" => "; write `Hz`",
         "n" => "; write `N` (newton)",
         "kn" | "KN" => "; write `kN`",
+        "KSI" | "Ksi" => "; write `ksi`",
+        "gpa" | "GPA" | "mpa" | "MPA" => "; write `GPa` or `MPa`",
         "LB" | "LBF" | "Lbf" => "; write `lbf`",
         "M" => "; write `m` (metre)",
         "S" => "; write `s` (second)",
@@ -417,6 +425,20 @@ mod tests {
         // lbf stays a force even where a mass is wanted: the caller reports it
         let lbf = Unit::parse_for("lbf", Dimension::MASS).unwrap();
         assert_eq!(lbf.dimension(), Dimension::FORCE);
+    }
+
+    #[test]
+    fn material_and_vehicle_units() {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
+        assert!(close(unit("ksi").scale(), 1e3 * PSI_PA));
+        assert!(close(unit("Msi").scale(), 1e6 * PSI_PA));
+        assert_eq!(unit("GPa").dimension(), Dimension::PRESSURE);
+        assert!(close(unit("mph").scale(), 0.44704));
+        assert_eq!(unit("mph").dimension(), Dimension::VELOCITY);
+        assert_eq!(
+            unit("in*lb/rad").dimension(),
+            Dimension::MOMENT / Dimension::ANGLE
+        );
     }
 
     #[test]
