@@ -72,7 +72,7 @@ fn load_limiter_bad_inputs_name_the_parameter() {
     );
     fails_with(
         &["design", "load-limiter", "--case", "1", "--t", "3psi"],
-        "unknown length unit",
+        "expected a length (in, mm, m), got a pressure (`3psi`)",
     );
     fails_with(&["design", "load-limiter", "--n", "4"], "--mu is required");
 }

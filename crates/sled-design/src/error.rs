@@ -81,9 +81,25 @@ pub enum DesignError {
     /// A root search found no solution in its bracket.
     #[error("no solution: {0}")]
     NoSolution(String),
+    /// One step of a larger computation failed (a point of a design curve).
+    /// The cause is in the text, so it is not also a `source`.
+    #[error("{context}: {cause}")]
+    Within {
+        /// Which step, e.g. "optimum thickness of foam 3 at k = 1.5".
+        context: String,
+        /// What went wrong there.
+        cause: Box<DesignError>,
+    },
 }
 
 impl DesignError {
+    pub(crate) fn within(context: impl Into<String>, cause: DesignError) -> Self {
+        DesignError::Within {
+            context: context.into(),
+            cause: Box::new(cause),
+        }
+    }
+
     pub(crate) fn invalid(
         name: &'static str,
         value: f64,

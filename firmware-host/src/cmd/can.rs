@@ -2,7 +2,7 @@
 //! SocketCAN (`can0`, `vcan0`) or the userspace bus (`vbus:NAME`), decoded
 //! through the DBC.
 
-use std::io::{BufRead, Write};
+use std::io::BufRead;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -15,6 +15,9 @@ use sled_can::{Error as BusError, Filter, OpenOptions, Transport};
 use sled_protocol::busload::{BusTiming, Phase, Rates, bus_load};
 use sled_protocol::candump::{format_line_ns, parse_frame, parse_line};
 use sled_protocol::{Database, DecodeStats, Frame};
+use sled_units::{Dimension, Expected};
+
+use super::common::{self, Lines, outln};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -114,73 +117,34 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
 }
 
-/// `2s`, `500ms`, `250us`, `1.5s`.
+/// `2s`, `500ms`, `250us`, `1.5s`, `1min` (read by `sled-units`; a unit is
+/// required).
 fn parse_duration(text: &str) -> Result<Duration, String> {
-    let t = text.trim();
-    let (num, scale) = if let Some(n) = t.strip_suffix("ms") {
-        (n, 1e-3)
-    } else if let Some(n) = t.strip_suffix("us").or_else(|| t.strip_suffix("µs")) {
-        (n, 1e-6)
-    } else if let Some(n) = t.strip_suffix('s') {
-        (n, 1.0)
-    } else if let Some(n) = t.strip_suffix("min") {
-        (n, 60.0)
-    } else {
-        return Err(format!("{text:?}: give a unit, e.g. 500ms, 2s, 1min"));
-    };
-    let v: f64 = num
-        .trim()
-        .parse()
-        .map_err(|_| format!("{text:?}: not a number of {}", &t[num.len()..]))?;
-    if !v.is_finite() || v < 0.0 {
-        return Err(format!("{text:?}: must be a positive time"));
+    let q =
+        sled_units::parse_as(text, &Expected::dim(Dimension::TIME)).map_err(|e| e.to_string())?;
+    let s = q.value_si();
+    if s < 0.0 {
+        return Err(format!("`{}`: must be a positive time", text.trim()));
     }
-    Ok(Duration::from_secs_f64(v * scale))
+    Duration::try_from_secs_f64(s).map_err(|e| format!("`{}`: {e}", text.trim()))
 }
 
-/// `1M`, `500k`, `5000000`.
+/// `1M`, `500k`, `500kbit/s`, `5000000` (bit/s; `sled_units::parse_bit_rate_bps`).
 fn parse_bitrate(text: &str) -> Result<f64, String> {
-    let t = text
-        .trim()
-        .trim_end_matches("bit/s")
-        .trim_end_matches("bps");
-    let (num, scale) = match t.strip_suffix(['M', 'm']) {
-        Some(n) => (n, 1e6),
-        None => match t.strip_suffix(['k', 'K']) {
-            Some(n) => (n, 1e3),
-            None => (t, 1.0),
-        },
-    };
-    let v: f64 = num
-        .parse()
-        .map_err(|_| format!("{text:?}: expected a bit rate like 1M, 500k or 2000000"))?;
-    if v.is_nan() || v * scale <= 0.0 {
-        return Err(format!("{text:?}: must be above 0"));
-    }
-    Ok(v * scale)
+    sled_units::parse_bit_rate_bps(text).map_err(|e| e.to_string())
 }
 
-/// `NAME=2000Hz` / `NAME=10kHz` / `NAME=2000`.
+/// `NAME=2000Hz` / `NAME=10kHz` / `NAME=2000` (a plain number is in Hz).
 fn parse_rate(text: &str) -> anyhow::Result<(String, f64)> {
     let (name, v) = text
         .split_once('=')
         .with_context(|| format!("{text:?}: expected MESSAGE=RATE, e.g. HOST_Setpoint=2kHz"))?;
-    let v = v.trim();
-    let (num, scale) = if let Some(n) = v.strip_suffix("kHz") {
-        (n, 1e3)
-    } else if let Some(n) = v.strip_suffix("Hz") {
-        (n, 1.0)
-    } else {
-        (v, 1.0)
-    };
-    let hz: f64 = num
-        .trim()
-        .parse()
-        .with_context(|| format!("{text:?}: {v:?} is not a rate like 1000Hz or 10kHz"))?;
-    if hz.is_nan() || hz < 0.0 {
+    let rate = Expected::described(Dimension::FREQUENCY, "a rate (Hz, kHz)", "Hz");
+    let hz = sled_units::parse_in_or_bare(v, "Hz", &rate).with_context(|| format!("{text:?}"))?;
+    if hz < 0.0 {
         bail!("{text:?}: a rate cannot be negative");
     }
-    Ok((name.to_string(), hz * scale))
+    Ok((name.to_string(), hz))
 }
 
 fn load_dbc(path: &Option<PathBuf>) -> anyhow::Result<Database> {
@@ -243,8 +207,7 @@ fn dump(a: DumpArgs) -> anyhow::Result<ExitCode> {
     eprintln!("sledctl: dumping {name} (Ctrl-C to stop)");
     let start = Instant::now();
     let mut n = 0u64;
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
+    let mut out = Lines::stdout();
     loop {
         if a.count.is_some_and(|c| n >= c) {
             break;
@@ -267,18 +230,21 @@ fn dump(a: DumpArgs) -> anyhow::Result<ExitCode> {
         };
         n += 1;
         let line = format_line_ns(monotonic_to_realtime_ns(r.timestamp), &name, &r.frame);
-        let written = match &db {
-            None => writeln!(out, "{line}"),
+        let open = match &db {
+            None => out.line(&line)?,
             Some(db) => {
                 let (msg, text) = describe(db, &r.frame);
-                writeln!(out, "{line}\n    {} {text}", msg.as_deref().unwrap_or("?"))
+                out.line(&format!(
+                    "{line}\n    {} {text}",
+                    msg.as_deref().unwrap_or("?")
+                ))?
             }
         };
-        if written.is_err() {
+        if !open {
             break; // the reader went away (`| head`)
         }
     }
-    let _ = out.flush();
+    out.finish()?;
     let st = bus.stats();
     eprintln!(
         "sledctl: {n} frames from {name}{}",
@@ -333,8 +299,7 @@ fn decode(a: DecodeArgs) -> anyhow::Result<ExitCode> {
     };
     let mut stats = DecodeStats::default();
     let mut bad_lines = 0u64;
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
+    let mut out = Lines::stdout();
     for (i, line) in reader.lines().enumerate() {
         let line = line.with_context(|| format!("reading {label}"))?;
         if line.trim().is_empty() {
@@ -349,7 +314,7 @@ fn decode(a: DecodeArgs) -> anyhow::Result<ExitCode> {
             }
         };
         let t = format!("{}.{:06}", entry.secs, entry.micros);
-        let written = match db.decode(&entry.frame) {
+        let open = match db.decode(&entry.frame) {
             Ok(d) => {
                 stats.decoded += 1;
                 if a.json {
@@ -367,10 +332,10 @@ fn decode(a: DecodeArgs) -> anyhow::Result<ExitCode> {
                     }
                     let v = json!({"t": t, "bus": entry.iface, "id": entry.frame.id().raw(),
                         "message": d.message.name, "signals": sig});
-                    writeln!(out, "{v}")
+                    out.line(&v.to_string())?
                 } else {
                     let (_, text) = describe(&db, &entry.frame);
-                    writeln!(out, "({t}) {} {}: {text}", entry.iface, d.message.name)
+                    out.line(&format!("({t}) {} {}: {text}", entry.iface, d.message.name))?
                 }
             }
             Err(e) => {
@@ -378,17 +343,17 @@ fn decode(a: DecodeArgs) -> anyhow::Result<ExitCode> {
                 if a.json {
                     let v = json!({"t": t, "bus": entry.iface, "id": entry.frame.id().raw(),
                         "frame": entry.frame.to_string(), "error": e.to_string()});
-                    writeln!(out, "{v}")
+                    out.line(&v.to_string())?
                 } else {
-                    writeln!(out, "({t}) {} {}: {e}", entry.iface, entry.frame)
+                    out.line(&format!("({t}) {} {}: {e}", entry.iface, entry.frame))?
                 }
             }
         };
-        if written.is_err() {
-            break;
+        if !open {
+            break; // the reader went away (`| head`)
         }
     }
-    let _ = out.flush();
+    out.finish()?;
     eprintln!("sledctl: {label}: {stats}");
     if bad_lines > 0 {
         eprintln!("sledctl: {label}: {bad_lines} lines were not candump log lines");
@@ -443,25 +408,32 @@ fn budget(a: BudgetArgs) -> anyhow::Result<ExitCode> {
             .collect();
         let v = json!({"nominal_bps": timing.nominal_bps, "data_bps": timing.data_bps,
             "stuffing": "worst case", "phases": phases});
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        common::print(&(serde_json::to_string_pretty(&v)? + "\n"))?;
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
+    let mut out = String::new();
+    outln!(
+        out,
         "bus load, worst-case bit stuffing, {} kbit/s nominal / {} kbit/s data phase",
         timing.nominal_bps / 1e3,
         timing.data_bps / 1e3
     );
     for r in &reports {
-        println!("  {:<22} {:5.1} %", r.phase.name(), r.total * 100.0);
+        outln!(out, "  {:<22} {:5.1} %", r.phase.name(), r.total * 100.0);
     }
     if let Some(shot) = reports.last() {
-        println!("\nshot phase by message:");
-        println!(
+        outln!(out, "\nshot phase by message:");
+        outln!(
+            out,
             "  {:<22} {:>10} {:>10} {:>8}",
-            "message", "frames/s", "us/frame", "load"
+            "message",
+            "frames/s",
+            "us/frame",
+            "load"
         );
         for m in &shot.rows {
-            println!(
+            outln!(
+                out,
                 "  {:<22} {:>10.1} {:>10.1} {:>7.2} %",
                 m.message,
                 m.frames_per_s,
@@ -470,9 +442,10 @@ fn budget(a: BudgetArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if shot.total >= 0.6 {
-            println!("\nwarning: the shot phase is above the 60 % budget");
+            outln!(out, "\nwarning: the shot phase is above the 60 % budget");
         }
     }
+    common::print(&out)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -493,5 +466,25 @@ mod tests {
         assert_eq!(parse_rate("DAQ_SEAT_Samples=10kHz").unwrap().1, 10e3);
         assert_eq!(parse_rate("HOST_Setpoint=2000Hz").unwrap().1, 2000.0);
         assert!(parse_rate("HOST_Setpoint").is_err());
+        assert_eq!(parse_rate("HOST_Setpoint=2000").unwrap().1, 2000.0);
+        assert_eq!(parse_duration("1min").unwrap(), Duration::from_secs(60));
+        assert_eq!(parse_bitrate("5000000").unwrap(), 5e6);
+        assert_eq!(parse_bitrate("500kbit/s").unwrap(), 500e3);
+    }
+
+    #[test]
+    fn bad_quantities_say_what_is_wrong() {
+        let e = parse_duration("5").unwrap_err();
+        assert!(e.contains("expected a time") && e.contains("`5 s`"), "{e}");
+        let e = parse_duration("-1s").unwrap_err();
+        assert!(e.contains("positive time"), "{e}");
+        let e = parse_duration("5 kg").unwrap_err();
+        assert!(e.contains("expected a time") && e.contains("a mass"), "{e}");
+        let e = parse_bitrate("0").unwrap_err();
+        assert!(e.contains("above 0"), "{e}");
+        let e = format!("{:#}", parse_rate("HOST_Setpoint=2 s").unwrap_err());
+        assert!(e.contains("expected a rate (Hz, kHz)"), "{e}");
+        let e = format!("{:#}", parse_rate("HOST_Setpoint=-5Hz").unwrap_err());
+        assert!(e.contains("cannot be negative"), "{e}");
     }
 }

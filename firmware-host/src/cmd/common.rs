@@ -23,13 +23,57 @@ pub fn pulse(id: &str, catalog: &Catalog) -> Result<Pulse> {
     }
 }
 
-/// Prints to standard output; a closed pipe (`| head`) ends quietly.
+/// Prints to standard output; a closed pipe (`| head`) ends quietly. Every
+/// command prints through this or [`Lines`], never `println!` (which panics
+/// on a closed pipe).
 pub fn print(text: &str) -> Result<()> {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
         _ => Ok(()),
+    }
+}
+
+/// Standard output for a stream of lines (`can dump`, `can decode`), which
+/// cannot be built first and printed once: [`Lines::line`] says whether the
+/// reader is still there, so the stream ends at a closed pipe (`| head`) as
+/// at its natural end.
+pub struct Lines {
+    out: std::io::StdoutLock<'static>,
+}
+
+impl std::fmt::Debug for Lines {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Lines(stdout)")
+    }
+}
+
+impl Lines {
+    /// Locks standard output for the stream.
+    pub fn stdout() -> Lines {
+        Lines {
+            out: std::io::stdout().lock(),
+        }
+    }
+
+    /// Writes `text` and a newline: `Ok(false)` once the pipe is closed.
+    pub fn line(&mut self, text: &str) -> Result<bool> {
+        use std::io::Write;
+        match writeln!(self.out, "{text}") {
+            Ok(()) => Ok(true),
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(false),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// Flushes what is buffered (a closed pipe is not an error here either).
+    pub fn finish(mut self) -> Result<()> {
+        use std::io::Write;
+        match self.out.flush() {
+            Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+            _ => Ok(()),
+        }
     }
 }
 

@@ -24,10 +24,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result};
 use sled_can::OpenOptions;
 use sled_can::clock::{Clock, MonotonicClock};
-use sled_config::builtin;
-use sled_mock::config::TestSeat;
 use sled_can::vbus::BusConfig;
+use sled_config::builtin;
 use sled_host::cosim::CoSim;
+use sled_mock::config::TestSeat;
 use sled_mock::runner::{self as mock_runner, SimRig, StopWhen};
 use sled_mock::{MockConfig, Overrides, Rig};
 
@@ -171,12 +171,18 @@ pub fn run(args: Args) -> Result<ExitCode> {
         (result, mock.stop())
     } else {
         let mut world = CoSim::new(BusConfig::default()).context("the co-simulation's bus")?;
-        let member = world.join().context("the mock rig joining the co-simulation")?;
+        let member = world
+            .join()
+            .context("the mock rig joining the co-simulation")?;
         let node = SimRig::new(mock_config(&bus, args.seed)?, member, world.clock().now())
             .context("starting the mock rig")?;
         world.add_node(Box::new(node));
         let result = sled_host::runner::run_shot_cosim(&plan, &opts, &mut world, &mut term);
-        let end = match world.nodes().first().and_then(|n| n.as_any().downcast_ref::<SimRig>()) {
+        let end = match world
+            .nodes()
+            .first()
+            .and_then(|n| n.as_any().downcast_ref::<SimRig>())
+        {
             Some(m) => mock_text(m.rig(), &m.stats()),
             None => "not found".into(),
         };

@@ -4,7 +4,8 @@
 //!
 //! Values may carry units (`0.125in`, `3.2mm`, `10e6psi`, `69GPa`, `35ksi`,
 //! `347in/s`, `12.3lb`, `0.15rad`, `8.6deg`); a plain number is in the
-//! report's units: in, lb, psi, in/s, rad, in·lb/rad.
+//! report's units: in, lb, psi, in/s, rad, in·lb/rad. `sled-units` reads them
+//! (`sled_units::parse_in_or_bare`); the computations are `sled-design`'s.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -14,10 +15,13 @@ use serde::Serialize;
 use sled_design::floor;
 use sled_design::head_impact::{
     self, Cushion, FoamCurve, Governing, Head, HeadShape, ImpactModel, ImpactSettings,
-    ImpactSummary, RiseShape, ToleranceCurve, ToleranceLine,
+    ImpactSummary, RiseShape, ToleranceCurve, ToleranceLine, curves,
 };
 use sled_design::load_limiter::{self, LoadLimiterInput, TABLE_IV};
 use sled_report::plot::{LineChart, Series};
+use sled_units::{Dimension, Expected, STANDARD_GRAVITY_MPS2, UnitError};
+
+use super::common::{self, outln};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -248,6 +252,7 @@ struct LoadLimiterReport {
 }
 
 fn load_limiter_cmd(a: LoadLimiterArgs) -> anyhow::Result<ExitCode> {
+    let mut out = String::new();
     let base = a.case.map(|c| TABLE_IV[usize::from(c) - 1]);
     let pick = |flag: &str, given: Option<f64>, from_case: Option<f64>| -> anyhow::Result<f64> {
         given
@@ -272,14 +277,23 @@ fn load_limiter_cmd(a: LoadLimiterArgs) -> anyhow::Result<ExitCode> {
             terms,
             table_iv_case: base,
         };
-        println!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(ExitCode::SUCCESS);
+        outln!(out, "{}", serde_json::to_string_pretty(&report)?);
+        return finish(&out);
     }
     let i = input;
-    println!("Load limiter, Eq. 67 (Chapter 3, Figure 128)");
-    println!(
+    outln!(out, "Load limiter, Eq. 67 (Chapter 3, Figure 128)");
+    outln!(
+        out,
         "  inputs: n = {}, mu = {}, d = {} in, c = {} in, t = {} in, r = {} in, E = {} psi, Syp = {} psi, b = {} in",
-        i.n, i.mu, i.d_in, i.c_in, i.t_in, i.r_in, i.e_psi, i.syp_psi, i.b_in
+        i.n,
+        i.mu,
+        i.d_in,
+        i.c_in,
+        i.t_in,
+        i.r_in,
+        i.e_psi,
+        i.syp_psi,
+        i.b_in
     );
     let t = terms;
     let rows: [(&str, f64, &str); 12] = [
@@ -309,7 +323,7 @@ fn load_limiter_cmd(a: LoadLimiterArgs) -> anyhow::Result<ExitCode> {
         ),
     ];
     for (name, value, unit) in rows {
-        println!("  {name:<50} {:>14} {unit}", significant(value));
+        outln!(out, "  {name:<50} {:>14} {unit}", significant(value));
     }
     if let Some(case) = base {
         let changed = if input == case.input {
@@ -317,7 +331,8 @@ fn load_limiter_cmd(a: LoadLimiterArgs) -> anyhow::Result<ExitCode> {
         } else {
             " (some inputs changed from the table's)"
         };
-        println!(
+        outln!(
+            out,
             "  Table IV case {}: calculated {} lb, measured {} lb; ours {:.0} lb, {:+.1} % of calculated{changed}",
             case.case,
             case.calculated_lb,
@@ -326,7 +341,7 @@ fn load_limiter_cmd(a: LoadLimiterArgs) -> anyhow::Result<ExitCode> {
             100.0 * (t.f_ll_lb / case.calculated_lb - 1.0)
         );
     }
-    Ok(ExitCode::SUCCESS)
+    finish(&out)
 }
 
 /// Six significant digits, in exponent form for small numbers.
@@ -341,26 +356,38 @@ fn significant(v: f64) -> String {
 // ---------------------------------------------------------------- floor
 
 fn floor_cmd(a: FloorArgs) -> anyhow::Result<ExitCode> {
+    let mut out = String::new();
     match a.mode {
         FloorMode::Bulge { rise, span, json } => {
             let b = floor::bulge(rise, span).context("floor bulge (Eqs. 68-70)")?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&b)?);
+                outln!(out, "{}", serde_json::to_string_pretty(&b)?);
             } else {
-                println!(
+                outln!(
+                    out,
                     "Floor bulge (Eqs. 68-72): rise {} in between tie-downs {} in apart",
-                    b.rise_in, b.span_in
+                    b.rise_in,
+                    b.span_in
                 );
-                println!("  delta_B / d                     {:.5}", b.rise_over_span);
-                println!(
+                outln!(
+                    out,
+                    "  delta_B / d                     {:.5}",
+                    b.rise_over_span
+                );
+                outln!(
+                    out,
                     "  psi, Eq. 68 exact               {:.5} rad = {:.2} deg",
-                    b.psi_exact_rad, b.psi_exact_deg
+                    b.psi_exact_rad,
+                    b.psi_exact_deg
                 );
-                println!(
+                outln!(
+                    out,
                     "  psi, Eq. 70 small angle 4 dB/d  {:.5} rad = {:.2} deg",
-                    b.psi_small_angle_rad, b.psi_small_angle_deg
+                    b.psi_small_angle_rad,
+                    b.psi_small_angle_deg
                 );
-                println!(
+                outln!(
+                    out,
                     "  arc radius rho                  {:.3} in",
                     b.arc_radius_in
                 );
@@ -382,18 +409,21 @@ fn floor_cmd(a: FloorArgs) -> anyhow::Result<ExitCode> {
             };
             let w = floor::warp(k, beta, d).context("floor warping (Eqs. 73-77)")?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&w)?);
+                outln!(out, "{}", serde_json::to_string_pretty(&w)?);
             } else {
-                println!(
+                outln!(
+                    out,
                     "Floor warping (Eqs. 73-77): K = {} in*lb/rad, beta = {} rad, d = {} in",
-                    w.rigidity_in_lb_per_rad, w.twist_rad, w.leg_spacing_in
+                    w.rigidity_in_lb_per_rad,
+                    w.twist_rad,
+                    w.leg_spacing_in
                 );
-                println!("  T = K beta   {:.1} in*lb", w.torque_in_lb);
-                println!("  F = T / d    {:.1} lb", w.leg_force_lb);
+                outln!(out, "  T = K beta   {:.1} in*lb", w.torque_in_lb);
+                outln!(out, "  F = T / d    {:.1} lb", w.leg_force_lb);
             }
         }
     }
-    Ok(ExitCode::SUCCESS)
+    finish(&out)
 }
 
 // ---------------------------------------------------------------- head impact
@@ -408,6 +438,7 @@ struct HeadImpactSetup {
 }
 
 fn head_impact_cmd(a: HeadImpactArgs) -> anyhow::Result<ExitCode> {
+    let mut out = String::new();
     let rise = match a.rise {
         Rise::Linear => RiseShape::Linear,
         Rise::Parabolic => RiseShape::Parabolic,
@@ -525,7 +556,8 @@ fn head_impact_cmd(a: HeadImpactArgs) -> anyhow::Result<ExitCode> {
         {
             samples.push(*last);
         }
-        println!(
+        outln!(
+            out,
             "{}",
             serde_json::to_string_pretty(&Out {
                 setup: &setup,
@@ -533,18 +565,26 @@ fn head_impact_cmd(a: HeadImpactArgs) -> anyhow::Result<ExitCode> {
                 samples
             })?
         );
-        return Ok(ExitCode::SUCCESS);
+        return finish(&out);
     }
-    print_setup(&setup, &foam_name);
-    println!("Impact at {velocity} in/s:");
-    println!("  pulse duration        {:.2} ms", 1e3 * s.pulse_duration_s);
-    println!("  average deceleration  {:.1} G", s.average_decel_g);
-    println!("  peak deceleration     {:.1} G", s.peak_decel_g);
-    println!(
-        "  maximum penetration   {:.3} in (strain {:.3}, limit {})",
-        s.max_penetration_in, s.max_strain, s.strain_limit
+    print_setup(&mut out, &setup, &foam_name);
+    outln!(out, "Impact at {velocity} in/s:");
+    outln!(
+        out,
+        "  pulse duration        {:.2} ms",
+        1e3 * s.pulse_duration_s
     );
-    println!(
+    outln!(out, "  average deceleration  {:.1} G", s.average_decel_g);
+    outln!(out, "  peak deceleration     {:.1} G", s.peak_decel_g);
+    outln!(
+        out,
+        "  maximum penetration   {:.3} in (strain {:.3}, limit {})",
+        s.max_penetration_in,
+        s.max_strain,
+        s.strain_limit
+    );
+    outln!(
+        out,
         "  tolerance at {:.2} ms {:.1} G -> {}",
         1e3 * s.pulse_duration_s,
         s.tolerance_g,
@@ -555,15 +595,16 @@ fn head_impact_cmd(a: HeadImpactArgs) -> anyhow::Result<ExitCode> {
         }
     );
     if s.exceeds_strain_limit {
-        println!("  the maximum strain EXCEEDS the strain limit");
+        outln!(out, "  the maximum strain EXCEEDS the strain limit");
     }
-    Ok(ExitCode::SUCCESS)
+    finish(&out)
 }
 
-fn print_setup(setup: &HeadImpactSetup, foam_name: &str) {
+fn print_setup(out: &mut String, setup: &HeadImpactSetup, foam_name: &str) {
     let f = setup.foam;
     let h = setup.head;
-    println!(
+    outln!(
+        out,
         "{foam_name}: S_y {} psi, S_b {} psi, a {} c {} b {}, {:?} rise; head {} lb, k {}, semi-axes {}/{}/{} in; \
          tolerance {:.3} x Wayne State; strain limit {}",
         f.yield_stress_psi,
@@ -590,6 +631,7 @@ fn limit_cmd(
     plot: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<ExitCode> {
+    let mut out = String::new();
     let limits = head_impact::limiting_velocity(cushion, &setup.head, &setup.settings)
         .context("limiting velocity")?;
     let check = match velocity {
@@ -605,7 +647,7 @@ fn limit_cmd(
         .summarize(limits.limiting_velocity_in_s, &setup.settings)?;
     if let Some(path) = plot {
         let l = cushion.thickness_in;
-        let thicknesses: Vec<f64> = (1..=24).map(|i| l * 0.125 * i as f64).collect();
+        let thicknesses = curves::limit_line_thicknesses_in(l);
         let lines =
             head_impact::limit_lines(&setup.foam, &setup.head, &thicknesses, &setup.settings)?;
         let strain: Vec<_> = lines
@@ -653,7 +695,8 @@ fn limit_cmd(
             at_limit: ImpactSummary,
             check: Option<head_impact::CushionCheck>,
         }
-        println!(
+        outln!(
+            out,
             "{}",
             serde_json::to_string_pretty(&Out {
                 setup,
@@ -662,47 +705,53 @@ fn limit_cmd(
                 check
             })?
         );
-        return Ok(ExitCode::SUCCESS);
+        return finish(&out);
     }
-    print_setup(setup, foam_name);
-    println!(
+    print_setup(&mut out, setup, foam_name);
+    outln!(
+        out,
         "Limiting velocity of a {} in cushion:",
         cushion.thickness_in
     );
-    println!(
+    outln!(
+        out,
         "  strain-limit velocity     {:.1} in/s",
         limits.strain_limit_velocity_in_s
     );
     match limits.tolerance_limit_velocity_in_s {
-        Some(v) => println!("  tolerance-limit velocity  {v:.1} in/s"),
-        None => println!("  tolerance-limit velocity  not reached before the cushion bottoms out"),
+        Some(v) => outln!(out, "  tolerance-limit velocity  {v:.1} in/s"),
+        None => outln!(
+            out,
+            "  tolerance-limit velocity  not reached before the cushion bottoms out"
+        ),
     }
     let governing = match limits.governed_by {
         Governing::StrainLimit => "strain limit",
         Governing::Tolerance => "human tolerance",
     };
-    println!(
+    outln!(
+        out,
         "  limiting velocity         {:.1} in/s ({governing})",
         limits.limiting_velocity_in_s
     );
-    println!(
+    outln!(
+        out,
         "  at the limit: {:.1} G average over {:.2} ms, strain {:.3}",
         at_limit.average_decel_g,
         1e3 * at_limit.pulse_duration_s,
         at_limit.max_strain
     );
     if let Some(c) = check {
-        println!(
+        outln!(
+            out,
             "  head velocity {:.1} in/s {} the limit (margin {:+.1} in/s)",
             c.head_velocity_in_s,
             if c.exceeds { "EXCEEDS" } else { "is within" },
             c.margin_in_s
         );
     }
-    Ok(ExitCode::SUCCESS)
+    finish(&out)
 }
-
-const REPORT_KS: [f64; 3] = [1.0, 1.5, 2.0];
 
 fn design_curve_cmd(
     curve: DesignCurve,
@@ -711,327 +760,149 @@ fn design_curve_cmd(
     plot: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<ExitCode> {
-    let head_with = |k: f64| Head {
-        mass_parameter_k: k,
-        ..setup.head
+    let curve = match curve {
+        DesignCurve::Fig157 => curves::DesignCurve::Fig157,
+        DesignCurve::Fig159 => curves::DesignCurve::Fig159,
+        DesignCurve::Fig167 => curves::DesignCurve::Fig167,
     };
-    #[derive(Serialize)]
-    struct Point {
-        k: f64,
-        foam: Option<u32>,
-        thickness_in: f64,
-        yield_stress_psi: f64,
-        velocity_in_s: f64,
-        strain_limit_velocity_in_s: Option<f64>,
-        tolerance_limit_velocity_in_s: Option<f64>,
-    }
-    let mut points = Vec::new();
-    let (title, x_label, y_label);
-    let mut chart_series: Vec<Series> = Vec::new();
-    match curve {
-        DesignCurve::Fig157 => {
-            let l = setup.thickness_in.unwrap_or(6.0);
-            let thicknesses: Vec<f64> = (1..=24).map(|i| l * 0.125 * i as f64).collect();
-            for p in
-                head_impact::limit_lines(&setup.foam, &setup.head, &thicknesses, &setup.settings)?
-            {
-                points.push(Point {
-                    k: setup.head.mass_parameter_k,
-                    foam: setup.foam_number,
-                    thickness_in: p.thickness_in,
-                    yield_stress_psi: setup.foam.yield_stress_psi,
-                    velocity_in_s: p.limits.limiting_velocity_in_s,
-                    strain_limit_velocity_in_s: Some(p.limits.strain_limit_velocity_in_s),
-                    tolerance_limit_velocity_in_s: p.limits.tolerance_limit_velocity_in_s,
-                });
-            }
-            let strain = points
-                .iter()
-                .filter_map(|p| p.strain_limit_velocity_in_s.map(|v| (p.thickness_in, v)));
-            let tol = points
-                .iter()
-                .filter_map(|p| p.tolerance_limit_velocity_in_s.map(|v| (p.thickness_in, v)));
-            chart_series.push(Series::solid("strain limit", strain.collect()));
-            chart_series.push(Series::solid("tolerance limit", tol.collect()));
-            title = format!(
+    let data = curves::design_curve(
+        curve,
+        &setup.foam,
+        setup.foam_number,
+        setup.thickness_in,
+        &setup.head,
+        &setup.settings,
+    )?;
+    let (title, x_label, y_label) = match curve {
+        curves::DesignCurve::Fig157 => (
+            format!(
                 "Figs. 157/158: limiting velocity, {foam_name}, k = {}",
                 setup.head.mass_parameter_k
-            );
-            (x_label, y_label) = (
-                "original foam thickness (in)",
-                "initial head velocity (in/s)",
-            );
-        }
-        DesignCurve::Fig159 => {
-            for k in REPORT_KS {
-                let mut series = Vec::new();
-                for foam in head_impact::TABLE_VII {
-                    let o =
-                        head_impact::optimum_thickness(&foam.curve, &head_with(k), &setup.settings)
-                            .with_context(|| {
-                                format!("optimum thickness of foam {} at k = {k}", foam.number)
-                            })?;
-                    series.push((o.thickness_in, o.velocity_in_s));
-                    points.push(Point {
-                        k,
-                        foam: Some(foam.number),
-                        thickness_in: o.thickness_in,
-                        yield_stress_psi: o.yield_stress_psi,
-                        velocity_in_s: o.velocity_in_s,
-                        strain_limit_velocity_in_s: None,
-                        tolerance_limit_velocity_in_s: None,
-                    });
-                }
-                series.sort_by(|a, b| a.0.total_cmp(&b.0));
-                chart_series.push(Series::solid(format!("k = {k} (foams 1-5)"), series));
-            }
-            title = "Fig. 159: limiting head velocity at the optimum thickness".to_string();
-            (x_label, y_label) = (
-                "optimum original thickness (in)",
-                "limiting head velocity (in/s)",
-            );
-        }
-        DesignCurve::Fig167 => {
-            let thicknesses = [1.0, 1.5, 2.0, 2.75, 3.5, 4.5, 6.0, 8.0];
-            for k in REPORT_KS {
-                let mut series = Vec::new();
-                for l in thicknesses {
-                    let p = head_impact::required_yield_stress(
-                        &setup.foam,
-                        l,
-                        &head_with(k),
-                        &setup.settings,
-                    )
-                    .with_context(|| format!("required yield stress at {l} in, k = {k}"))?;
-                    series.push((l, p.yield_stress_psi));
-                    points.push(Point {
-                        k,
-                        foam: None,
-                        thickness_in: l,
-                        yield_stress_psi: p.yield_stress_psi,
-                        velocity_in_s: p.velocity_in_s,
-                        strain_limit_velocity_in_s: None,
-                        tolerance_limit_velocity_in_s: None,
-                    });
-                }
-                chart_series.push(Series::solid(format!("k = {k}"), series));
-            }
-            title = format!(
-                "Fig. 167: dynamic yield stress for an optimum cushion ({foam_name} shape)"
-            );
-            (x_label, y_label) = (
-                "original foam thickness (in)",
-                "dynamic yield stress S_y (psi)",
-            );
-        }
-    }
+            ),
+            "original foam thickness (in)",
+            "initial head velocity (in/s)",
+        ),
+        curves::DesignCurve::Fig159 => (
+            "Fig. 159: limiting head velocity at the optimum thickness".to_string(),
+            "optimum original thickness (in)",
+            "limiting head velocity (in/s)",
+        ),
+        curves::DesignCurve::Fig167 => (
+            format!("Fig. 167: dynamic yield stress for an optimum cushion ({foam_name} shape)"),
+            "original foam thickness (in)",
+            "dynamic yield stress S_y (psi)",
+        ),
+    };
     if let Some(path) = plot {
         let mut chart = LineChart::new(title.clone(), x_label, y_label);
-        for s in chart_series {
-            chart = chart.with_series(s);
+        for line in &data.lines {
+            chart = chart.with_series(Series::solid(line.label.clone(), line.points.clone()));
         }
         chart
             .save(path)
             .with_context(|| format!("--plot {}", path.display()))?;
     }
+    let mut out = String::new();
     if json {
         #[derive(Serialize)]
         struct Out<'a> {
             setup: &'a HeadImpactSetup,
-            curve: &'a str,
-            points: Vec<Point>,
+            curve: curves::DesignCurve,
+            points: &'a [curves::CurvePoint],
         }
-        let name = format!("{curve:?}").to_lowercase();
-        println!(
+        outln!(
+            out,
             "{}",
             serde_json::to_string_pretty(&Out {
                 setup,
-                curve: &name,
-                points
+                curve,
+                points: &data.points
             })?
         );
-        return Ok(ExitCode::SUCCESS);
+        return finish(&out);
     }
-    print_setup(setup, foam_name);
-    println!("{title}");
-    println!(
+    print_setup(&mut out, setup, foam_name);
+    outln!(out, "{title}");
+    outln!(
+        out,
         "  {:>4} {:>5} {:>14} {:>16} {:>16}",
-        "k", "foam", "thickness (in)", "yield (psi)", "velocity (in/s)"
+        "k",
+        "foam",
+        "thickness (in)",
+        "yield (psi)",
+        "velocity (in/s)"
     );
-    for p in &points {
+    for p in &data.points {
         let foam = p.foam.map_or("-".to_string(), |f| f.to_string());
-        println!(
+        outln!(
+            out,
             "  {:>4} {:>5} {:>14.2} {:>16.1} {:>16.1}",
-            p.k, foam, p.thickness_in, p.yield_stress_psi, p.velocity_in_s
+            p.k,
+            foam,
+            p.thickness_in,
+            p.yield_stress_psi,
+            p.velocity_in_s
         );
     }
+    finish(&out)
+}
+
+/// Prints what a tool built; a closed pipe ends quietly (see `common::print`).
+fn finish(out: &str) -> anyhow::Result<ExitCode> {
+    common::print(out)?;
     Ok(ExitCode::SUCCESS)
 }
 
 // ---------------------------------------------------------------- quantities
+// Each value is read by `sled-units`; a plain number is in the report's unit
+// (the second argument). clap puts the option's name in front of the message.
 
-/// Splits "0.125in" into (0.125, "in"); a plain number has an empty unit.
-fn split_quantity(text: &str) -> Result<(f64, String), String> {
-    let s = text.trim();
-    let bytes = s.as_bytes();
-    let mut end = 0;
-    while end < bytes.len() {
-        let c = bytes[end];
-        let exponent = (c == b'e' || c == b'E')
-            && end > 0
-            && bytes
-                .get(end + 1)
-                .is_some_and(|n| n.is_ascii_digit() || *n == b'-' || *n == b'+');
-        if c.is_ascii_digit()
-            || c == b'.'
-            || ((c == b'-' || c == b'+') && (end == 0 || matches!(bytes[end - 1], b'e' | b'E')))
-            || exponent
-        {
-            end += 1;
-        } else {
-            break;
-        }
-    }
-    let number: f64 = s[..end]
-        .parse()
-        .map_err(|_| format!("\"{text}\" does not start with a number"))?;
-    let unit = s[end..]
-        .trim()
-        .to_ascii_lowercase()
-        .replace(['·', '*', ' '], "")
-        .replace("-", "");
-    Ok((number, unit))
+fn quantity(text: &str, unit: &str, expected: &Expected) -> Result<f64, String> {
+    sled_units::parse_in_or_bare(text, unit, expected).map_err(|e| e.to_string())
 }
-
-fn convert(text: &str, what: &str, examples: &str, table: &[(&str, f64)]) -> Result<f64, String> {
-    let (number, unit) = split_quantity(text)?;
-    table
-        .iter()
-        .find(|(u, _)| *u == unit)
-        .map(|(_, factor)| number * factor)
-        .ok_or_else(|| {
-            format!("\"{text}\": unknown {what} unit \"{unit}\" (write e.g. {examples})")
-        })
-}
-
-const M_PER_IN: f64 = 0.0254;
-const PA_PER_PSI: f64 = 6_894.757_293_168;
-const N_PER_LBF: f64 = 4.448_221_615_260_5;
 
 fn length_in(text: &str) -> Result<f64, String> {
-    convert(
-        text,
-        "length",
-        "0.125in, 3.2mm, 1.5cm, 0.02m, 1ft",
-        &[
-            ("", 1.0),
-            ("in", 1.0),
-            ("inch", 1.0),
-            ("inches", 1.0),
-            ("\"", 1.0),
-            ("ft", 12.0),
-            ("mm", 0.001 / M_PER_IN),
-            ("cm", 0.01 / M_PER_IN),
-            ("m", 1.0 / M_PER_IN),
-        ],
-    )
+    quantity(text, "in", &Expected::dim(Dimension::LENGTH))
 }
 
 fn stress_psi(text: &str) -> Result<f64, String> {
-    convert(
-        text,
-        "stress",
-        "35ksi, 10e6psi, 240MPa, 69GPa",
-        &[
-            ("", 1.0),
-            ("psi", 1.0),
-            ("ksi", 1.0e3),
-            ("msi", 1.0e6),
-            ("pa", 1.0 / PA_PER_PSI),
-            ("kpa", 1.0e3 / PA_PER_PSI),
-            ("mpa", 1.0e6 / PA_PER_PSI),
-            ("gpa", 1.0e9 / PA_PER_PSI),
-        ],
-    )
+    let stress = Expected::described(Dimension::PRESSURE, "a stress (psi, ksi, MPa, GPa)", "psi");
+    quantity(text, "psi", &stress)
 }
 
+/// A weight; a mass (`5.6kg`) is taken as its weight under standard gravity.
 fn weight_lb(text: &str) -> Result<f64, String> {
-    // A mass in kg is taken as its weight under standard gravity.
-    convert(
-        text,
-        "weight",
-        "12.3lb, 54.7N, 5.6kg",
-        &[
-            ("", 1.0),
-            ("lb", 1.0),
-            ("lbf", 1.0),
-            ("n", 1.0 / N_PER_LBF),
-            ("kg", 9.806_65 / N_PER_LBF),
-        ],
-    )
+    let weight = Expected::described(Dimension::FORCE, "a weight (lb, N, or a mass in kg)", "lb");
+    match sled_units::parse_in_or_bare(text, "lbf", &weight) {
+        Err(e @ UnitError::WrongDimension { .. }) => {
+            let mass_kg = sled_units::parse_in_or_bare(text, "kg", &Expected::dim(Dimension::MASS))
+                .map_err(|_| e.to_string())?;
+            sled_units::convert_value(mass_kg * STANDARD_GRAVITY_MPS2, "N", "lbf")
+                .map_err(|e| e.to_string())
+        }
+        r => r.map_err(|e| e.to_string()),
+    }
 }
 
 fn velocity_in_s(text: &str) -> Result<f64, String> {
-    convert(
-        text,
-        "velocity",
-        "347in/s, 8.8m/s, 29ft/s, 20mph",
-        &[
-            ("", 1.0),
-            ("in/s", 1.0),
-            ("ips", 1.0),
-            ("ft/s", 12.0),
-            ("fps", 12.0),
-            ("m/s", 1.0 / M_PER_IN),
-            ("km/h", 1000.0 / 3600.0 / M_PER_IN),
-            ("mph", 5280.0 * 12.0 / 3600.0),
-        ],
-    )
+    quantity(text, "in/s", &Expected::dim(Dimension::VELOCITY))
 }
 
 fn angle_rad(text: &str) -> Result<f64, String> {
-    convert(
-        text,
-        "angle",
-        "0.15rad, 8.6deg",
-        &[
-            ("", 1.0),
-            ("rad", 1.0),
-            ("deg", std::f64::consts::PI / 180.0),
-        ],
-    )
+    quantity(text, "rad", &Expected::dim(Dimension::ANGLE))
 }
 
 fn time_s(text: &str) -> Result<f64, String> {
-    convert(
-        text,
-        "time",
-        "5us, 0.01ms, 1e-5s",
-        &[
-            ("", 1.0),
-            ("s", 1.0),
-            ("ms", 1e-3),
-            ("us", 1e-6),
-            ("µs", 1e-6),
-        ],
-    )
+    quantity(text, "s", &Expected::dim(Dimension::TIME))
 }
 
 fn rigidity_in_lb_per_rad(text: &str) -> Result<f64, String> {
-    let n_m = 1.0 / (N_PER_LBF * M_PER_IN);
-    convert(
-        text,
-        "torsional rigidity",
-        "50000in*lb/rad, 5650N*m/rad",
-        &[
-            ("", 1.0),
-            ("inlb/rad", 1.0),
-            ("lbin/rad", 1.0),
-            ("inlbf/rad", 1.0),
-            ("nm/rad", n_m),
-            ("knm/rad", 1e3 * n_m),
-        ],
-    )
+    let rigidity = Expected::described(
+        Dimension::MOMENT / Dimension::ANGLE,
+        "a torsional rigidity (in*lb/rad, N*m/rad)",
+        "in*lb/rad",
+    );
+    quantity(text, "in*lb/rad", &rigidity)
 }
 
 fn semi_axes_in(text: &str) -> Result<HeadShape, String> {
@@ -1060,7 +931,7 @@ mod tests {
         assert_eq!(length_in("0.125").unwrap(), 0.125);
         assert!((length_in("3.175mm").unwrap() - 0.125).abs() < 1e-12);
         assert_eq!(stress_psi("10e6psi").unwrap(), 1.0e7);
-        assert_eq!(stress_psi("35ksi").unwrap(), 35_000.0);
+        assert!((stress_psi("35ksi").unwrap() - 35_000.0).abs() < 1e-9);
         assert_eq!(stress_psi("1e7").unwrap(), 1.0e7);
         assert!((stress_psi("68.9476GPa").unwrap() / 1.0e7 - 1.0).abs() < 1e-6);
         assert!((velocity_in_s("8.8138m/s").unwrap() - 347.0).abs() < 1e-3);
@@ -1074,12 +945,30 @@ mod tests {
     #[test]
     fn wrong_units_are_named() {
         let err = length_in("3psi").unwrap_err();
-        assert!(err.contains("unknown length unit \"psi\""), "{err}");
-        assert!(
-            stress_psi("abc")
-                .unwrap_err()
-                .contains("does not start with a number")
+        assert_eq!(
+            err, "expected a length (in, mm, m), got a pressure (`3psi`)",
+            "{err}"
         );
+        let err = stress_psi("abc").unwrap_err();
+        assert!(err.contains("is not a number with a unit"), "{err}");
+        let err = weight_lb("3in").unwrap_err();
+        assert!(
+            err.contains("expected a weight (lb, N, or a mass in kg)"),
+            "{err}"
+        );
+        let err = time_s("5").map(|t| t == 5.0);
+        assert_eq!(err, Ok(true), "a plain number is in the report's unit");
         assert!(semi_axes_in("3in,4in").is_err());
+    }
+
+    #[test]
+    fn weights_and_masses() {
+        assert_eq!(weight_lb("12.3lb").unwrap(), 12.3);
+        assert_eq!(weight_lb("12.3").unwrap(), 12.3);
+        assert!((weight_lb("54.7N").unwrap() - 12.297).abs() < 1e-3);
+        // A mass in kg is its weight under standard gravity.
+        assert!((weight_lb("5.6kg").unwrap() - 5.6 / 0.453_592_37).abs() < 1e-9);
+        assert!((velocity_in_s("20mph").unwrap() - 352.0).abs() < 1e-9);
+        assert!((stress_psi("240MPa").unwrap() - 34_809.0).abs() < 1.0);
     }
 }

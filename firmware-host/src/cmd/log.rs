@@ -4,13 +4,14 @@
 //! `<test-id>.mcap.partial` file, which is all the lab has of that shot).
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
 use serde_json::json;
 use sled_record::{Ending, Listing, Peak, Record, SignalKind};
+
+use super::common::{self, outln};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -115,7 +116,7 @@ fn info(path: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
             })).collect::<Vec<_>>(),
             "summary": rec.summary(),
         });
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        common::print(&(serde_json::to_string_pretty(&doc)? + "\n"))?;
         return Ok(ExitCode::SUCCESS);
     }
     let mut out = String::new();
@@ -269,7 +270,7 @@ fn info(path: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    print!("{out}");
+    common::print(&out)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -316,12 +317,13 @@ fn list(dir: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
                 Err(err) => json!({"error": err.to_string()}),
             })
             .collect();
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        common::print(&(serde_json::to_string_pretty(&doc)? + "\n"))?;
         return Ok(ExitCode::SUCCESS);
     }
     let ok: Vec<&Listing> = entries.iter().filter_map(|e| e.as_ref().ok()).collect();
+    let mut out = String::new();
     if ok.is_empty() {
-        println!("no recorded tests in {}", dir.display());
+        outln!(out, "no recorded tests in {}", dir.display());
     } else {
         let rows: Vec<[String; 6]> = ok
             .iter()
@@ -357,14 +359,15 @@ fn list(dir: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
             }
             s
         };
-        println!("{}", line(head));
+        outln!(out, "{}", line(head));
         for r in &rows {
-            println!("{}", line([&r[0], &r[1], &r[2], &r[3], &r[4], &r[5]]));
+            outln!(out, "{}", line([&r[0], &r[1], &r[2], &r[3], &r[4], &r[5]]));
         }
     }
     for e in entries.iter().filter_map(|e| e.as_ref().err()) {
-        println!("not listed: {e}");
+        outln!(out, "not listed: {e}");
     }
+    common::print(&out)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -381,9 +384,7 @@ fn export(path: &Path, channel: &str, csv: &Path) -> anyhow::Result<ExitCode> {
         }
     }
     if csv.as_os_str() == "-" {
-        std::io::stdout()
-            .write_all(text.as_bytes())
-            .context("writing the CSV to standard output")?;
+        common::print(&text).context("writing the CSV to standard output")?;
     } else {
         std::fs::write(csv, &text).with_context(|| format!("writing {}", csv.display()))?;
         eprintln!(

@@ -9,16 +9,18 @@
 //! Its average deceleration and duration are compared with the Wayne State
 //! concussion tolerance line, and its maximum strain with the study's limit
 //! of 0.80; from those come the limiting velocities and the design curves of
-//! Figures 157–159 and 167.
+//! Figures 157–159 and 167 ([`curves`]).
 //!
 //! Units: in, lb, psi, s; deceleration in G.
 
+pub mod curves;
 pub mod design;
 pub mod foam;
 pub mod head;
 pub mod simulate;
 pub mod tolerance;
 
+pub use curves::{CurveData, CurveLine, CurvePoint, DesignCurve, REPORT_KS, design_curve};
 pub use design::{
     CushionCheck, Governing, LimitLinePoint, LimitingVelocity, OptimumPoint, check_head_velocity,
     limit_lines, limiting_velocity, optimum_thickness, required_yield_stress,
