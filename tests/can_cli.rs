@@ -169,3 +169,46 @@ fn budget_reports_the_shot_phase_under_60_percent() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("above the 60 % budget"), "{text}");
 }
+
+/// Each quantity option is read by `sled-units`; a bad one is refused with
+/// the option's name and what was expected.
+#[test]
+fn quantity_options_name_the_option_and_the_problem() {
+    let refused = |args: &[&str], needles: &[&str]| {
+        let out = Command::new(SLEDCTL).args(args).output().unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: stderr lacks {n:?}:\n{err}");
+        }
+    };
+    refused(
+        &["can", "budget", "--nominal", "fast"],
+        &["--nominal", "`fast` is not a number with a unit"],
+    );
+    refused(
+        &["can", "budget", "--data", "2 ms"],
+        &["--data", "expected a bit rate", "a time (`2 ms`)"],
+    );
+    refused(
+        &["can", "budget", "--rate", "HOST_Setpoint=2 s"],
+        &["HOST_Setpoint=2 s", "expected a rate (Hz, kHz)"],
+    );
+    refused(
+        &["can", "dump", "vbus:x", "--duration", "5"],
+        &["--duration", "expected a time", "`5 s`"],
+    );
+    // The shorthand and the spelled-out units agree.
+    let load = |nominal: &str| {
+        let out = Command::new(SLEDCTL)
+            .args(["can", "budget", "--json", "--nominal", nominal])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{nominal}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["nominal_bps"].as_f64().unwrap()
+    };
+    assert_eq!(load("500k"), 500e3);
+    assert_eq!(load("500 kbit/s"), 500e3);
+    assert_eq!(load("500000"), 500e3);
+}

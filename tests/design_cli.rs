@@ -245,3 +245,119 @@ fn head_impact_bad_inputs() {
         "unknown image format",
     );
 }
+
+/// Every quantity option goes through `sled-units`: the units the help text
+/// promises are read, a plain number is in the report's unit, and a wrong
+/// one names the option and what was expected.
+#[test]
+fn quantity_options_read_by_sled_units() {
+    let warp = |k: &str, beta: &str, d: &str| {
+        json(&[
+            "design", "floor", "warp", "--K", k, "--beta", beta, "--d", d, "--json",
+        ])
+    };
+    let w = warp("50000", "0.15", "15");
+    assert_eq!(w["torque_in_lb"], 7500.0);
+    let w = warp("50000in*lb/rad", "0.15rad", "381mm");
+    assert!((w["leg_force_lb"].as_f64().unwrap() - 500.0).abs() < 1e-9);
+    let w = warp("5649.24N*m/rad", "8.594deg", "15in");
+    assert!((w["torque_in_lb"].as_f64().unwrap() / 7500.0 - 1.0).abs() < 1e-4);
+    let impact = |extra: &[&str]| {
+        let mut args = vec!["design", "head-impact", "--foam", "3", "--thickness", "6in"];
+        args.extend_from_slice(extra);
+        args.push("--json");
+        json(&args)
+    };
+    let a = impact(&["--velocity", "347in/s"]);
+    let b = impact(&["--velocity", "8.8138m/s", "--head-weight", "5.579kg"]);
+    let c = impact(&["--velocity", "19.716mph", "--head-weight", "54.71N"]);
+    let avg = |v: &serde_json::Value| v["summary"]["average_decel_g"].as_f64().unwrap();
+    assert!(
+        (avg(&b) / avg(&a) - 1.0).abs() < 1e-3,
+        "{} {}",
+        avg(&a),
+        avg(&b)
+    );
+    assert!(
+        (avg(&c) / avg(&a) - 1.0).abs() < 1e-3,
+        "{} {}",
+        avg(&a),
+        avg(&c)
+    );
+    let weight = b["setup"]["head"]["weight_lb"].as_f64().unwrap();
+    assert!((weight - 12.3).abs() < 1e-3, "{weight}");
+    let e = json(&[
+        "design",
+        "load-limiter",
+        "--case",
+        "1",
+        "--E",
+        "68.9476GPa",
+        "--Syp",
+        "35ksi",
+        "--json",
+    ]);
+    assert!((e["input"]["e_psi"].as_f64().unwrap() / 1.0e7 - 1.0).abs() < 1e-6);
+    assert!((e["input"]["syp_psi"].as_f64().unwrap() - 35e3).abs() < 1e-9);
+
+    fails_with(
+        &[
+            "design",
+            "head-impact",
+            "--foam",
+            "3",
+            "--thickness",
+            "6in",
+            "--velocity",
+            "3kg",
+        ],
+        "expected a velocity (m/s, ft/s, in/s), got a mass (`3kg`)",
+    );
+    fails_with(
+        &[
+            "design",
+            "head-impact",
+            "--foam",
+            "3",
+            "--thickness",
+            "6in",
+            "--velocity",
+            "9",
+            "--head-weight",
+            "2in",
+        ],
+        "expected a weight (lb, N, or a mass in kg), got a length (`2in`)",
+    );
+    fails_with(
+        &[
+            "design",
+            "load-limiter",
+            "--case",
+            "1",
+            "--E",
+            "10 furlongs",
+        ],
+        "unknown unit `furlongs`",
+    );
+    fails_with(
+        &[
+            "design", "floor", "warp", "--K", "5 N*m", "--beta", "0.1", "--d", "15in",
+        ],
+        "expected a torsional rigidity (in*lb/rad, N*m/rad)",
+    );
+    fails_with(
+        &[
+            "design",
+            "head-impact",
+            "--foam",
+            "3",
+            "--thickness",
+            "6in",
+            "--velocity",
+            "9",
+            "--step",
+            "5mm",
+        ],
+        "--step",
+    );
+}
