@@ -226,7 +226,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     let csv = render_csv(&channel, &filtered.values);
     match &args.out {
-        None => print!("{csv}"),
+        None => super::common::print(&csv)?,
         Some(path) => {
             std::fs::write(path, csv)
                 .with_context(|| format!("cannot write {}", path.display()))?;
@@ -245,7 +245,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     minus_3db_hz: filtered.minus_3db_hz,
                     warnings,
                 };
-                println!("{}", serde_json::to_string_pretty(&summary)?);
+                super::common::print(&(serde_json::to_string_pretty(&summary)? + "\n"))?;
             } else {
                 eprintln!(
                     "filtered {} samples{} at {rate_hz:.6} Hz with {cfc} (-3 dB at {:.1} Hz, {} samples of padding each end) into {}",

@@ -34,14 +34,15 @@ pub fn software() -> String {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&BUILD)?);
+    let text = if args.json {
+        serde_json::to_string_pretty(&BUILD)? + "\n"
     } else {
-        println!(
-            "sledctl {} ({}, {} build, {})",
+        format!(
+            "sledctl {} ({}, {} build, {})\n",
             BUILD.version, BUILD.git_commit, BUILD.profile, BUILD.rustc
-        );
-    }
+        )
+    };
+    super::common::print(&text)?;
     Ok(ExitCode::SUCCESS)
 }
 
