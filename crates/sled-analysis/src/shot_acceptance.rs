@@ -18,14 +18,13 @@
 
 use serde::Serialize;
 use sled_pulse::{AcceptanceRule, Shape};
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 
 use crate::curve::{TimeBase, resample_linear};
 use crate::error::{AnalysisError, Result};
 use crate::{
     Cfc, Curve, FilterOptions, PulseRule, TimeZeroRule, filter_cfc, judge_pulse, time_zero,
 };
-
-const G: f64 = 9.80665;
 
 /// Tolerances of the tracking rule.
 pub const TRACK_PEAK_FRACTION: f64 = 0.05;
