@@ -42,7 +42,7 @@ use crate::msg::{
 use crate::rt::{self, LoopStats, LoopSummary, Periodic, RtGrant, RtRequest, Wake};
 use crate::watchdog::Watchdog;
 
-const G: f64 = 9.80665;
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 
 /// What the control loop is configured with (built by the runner from the
 /// rig and the plan; allocated once, before the thread starts).

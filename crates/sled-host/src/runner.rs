@@ -73,7 +73,7 @@ use crate::state::{
 };
 use crate::timer_check;
 
-const G: f64 = 9.80665;
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 const MS: u64 = 1_000_000;
 
 /// How a shot is run.

@@ -61,7 +61,7 @@ use crate::channels::{ChannelMap, DaqKind};
 use crate::gaps::{Block, GapCounter};
 use crate::msg::{Live, MAX_INPUTS, RxToCtl, SledStatusLite};
 
-const G: f64 = 9.80665;
+use sled_units::STANDARD_GRAVITY_MPS2 as G;
 /// Most sample sets a DAQ frame carries (the dummy node's 7).
 const MAX_SETS: usize = 7;
 

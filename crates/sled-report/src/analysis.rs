@@ -556,7 +556,7 @@ pub(crate) fn analyze_with(
                 .time_s
                 .iter()
                 .zip(&c.values)
-                .map(|(t, g)| (*t, g * sled_units::constants::STANDARD_GRAVITY_MPS2))
+                .map(|(t, g)| (*t, g * sled_units::STANDARD_GRAVITY_MPS2))
                 .collect();
             let dt_s = shot.control_period_s();
             match shot_acceptance::judge(&acc, &samples, dt_s) {
