@@ -5,75 +5,19 @@
 #![allow(clippy::unwrap_used)]
 
 use sled_can::vbus::BusConfig;
-use sled_config::builtin;
-use sled_config::mock::fault::FaultSpec;
+mod common;
+
+use common::{mock_config, plan, plan_with_window};
 use sled_host::cosim::CoSim;
-use sled_host::plan::{Plan, PlanRequest, Source};
+use sled_host::plan::Plan;
 use sled_host::runner::{Outcome, Quiet, RunOptions, ShotResult, run_shot_cosim};
-use sled_mock::config::TestSeat;
 use sled_mock::runner::SimRig;
-use sled_mock::{MockConfig, Overrides};
 use sled_record::{Ending, Record, SignalKind};
-
-fn plan() -> Plan {
-    plan_with_window(None)
-}
-
-fn plan_with_window(arm_window_s: Option<f64>) -> Plan {
-    let rig = builtin::mock_rig().unwrap();
-    let test = builtin::standard_test().unwrap();
-    let catalog = builtin::catalog().unwrap();
-    let pulse = catalog.resolve("fig17:3").unwrap();
-    Plan::build(PlanRequest {
-        rig,
-        rig_source: Source {
-            name: "rig-config/rigs/mock.toml".into(),
-            text: builtin::file("rig-config/rigs/mock.toml").unwrap().into(),
-        },
-        test,
-        test_source: Source {
-            name: "rig-config/tests/standard.toml".into(),
-            text: builtin::file("rig-config/tests/standard.toml")
-                .unwrap()
-                .into(),
-        },
-        seat: builtin::seat_preset("B").unwrap(),
-        seat_source: None,
-        rule: None,
-        pulse,
-        learned: None,
-        arm_window_s,
-    })
-    .unwrap()
-}
 
 /// A world with the shipped mock rig in it (seat B, the standard test),
 /// seeded, with the given fault specs.
 fn world(seed: u64, faults: &[&str]) -> CoSim {
-    let rig = builtin::mock_rig().unwrap();
-    let nodes: Vec<_> = rig.nodes.iter().map(|n| (n.name.clone(), n.kind)).collect();
-    let faults = faults
-        .iter()
-        .map(|t| {
-            let mut f = FaultSpec::parse(t).unwrap();
-            f.resolve(&nodes, &rig.channels).unwrap();
-            f
-        })
-        .collect();
-    let cfg = MockConfig::resolve(
-        &rig,
-        ".".as_ref(),
-        &Overrides {
-            seed: Some(seed),
-            bus: Some(sled_host::cosim::BUS_NAME.into()),
-            faults,
-            test_seat: Some(TestSeat {
-                preset: builtin::seat_preset("B").unwrap(),
-                test: builtin::standard_test().unwrap(),
-            }),
-        },
-    )
-    .unwrap();
+    let cfg = mock_config(seed, faults, true);
     let mut w = CoSim::new(BusConfig::default()).unwrap();
     let bus = w.join().unwrap();
     let node = SimRig::new(cfg, bus, w.clock().now()).unwrap();
@@ -363,18 +307,7 @@ fn tuning_brings_the_pulse_inside_its_rule_and_a_later_plan_flies_it() {
     // follows its valve 6 ms late: the profiler's command alone misses
     // the tracking tolerances.
     let mut w = {
-        let rig = builtin::mock_rig().unwrap();
-        let mut cfg = MockConfig::resolve(
-            &rig,
-            ".".as_ref(),
-            &Overrides {
-                seed: Some(5),
-                bus: Some(sled_host::cosim::BUS_NAME.into()),
-                faults: Vec::new(),
-                test_seat: None,
-            },
-        )
-        .unwrap();
+        let mut cfg = mock_config(5, &[], false);
         cfg.plant.thrust_efficiency = 0.85;
         cfg.plant.valve_delay_s = 0.006;
         let mut w = CoSim::new(BusConfig::default()).unwrap();

@@ -16,45 +16,16 @@ use sled_can::clock::Timestamp;
 use sled_can::sim::SimNode;
 use sled_can::vbus::{BusConfig, BusFaults, Vbus};
 use sled_can::{Frame, Transport};
-use sled_config::builtin;
+mod common;
+
+use common::{mock_config, plan, plan_with_window};
 use sled_host::cosim::CoSim;
-use sled_host::plan::{Plan, PlanRequest, Source};
+use sled_host::plan::Plan;
 use sled_host::runner::{Outcome, Quiet, RunOptions, ShotResult, run_shot_cosim};
-use sled_mock::config::TestSeat;
 use sled_mock::runner::SimRig;
-use sled_mock::{MockConfig, Overrides};
 use sled_protocol::CanMessage;
 use sled_protocol::msg::{HostArm, HostFire, SledState, SledStatus};
 use sled_protocol::secoc::RigKey;
-
-fn plan() -> Plan {
-    plan_with_window(None)
-}
-
-fn plan_with_window(arm_window_s: Option<f64>) -> Plan {
-    let catalog = builtin::catalog().unwrap();
-    Plan::build(PlanRequest {
-        rig: builtin::mock_rig().unwrap(),
-        rig_source: Source {
-            name: "rig-config/rigs/mock.toml".into(),
-            text: builtin::file("rig-config/rigs/mock.toml").unwrap().into(),
-        },
-        test: builtin::standard_test().unwrap(),
-        test_source: Source {
-            name: "rig-config/tests/standard.toml".into(),
-            text: builtin::file("rig-config/tests/standard.toml")
-                .unwrap()
-                .into(),
-        },
-        seat: builtin::seat_preset("B").unwrap(),
-        seat_source: None,
-        rule: None,
-        pulse: catalog.resolve("fig17:3").unwrap(),
-        learned: None,
-        arm_window_s,
-    })
-    .unwrap()
-}
 
 /// What a probe does to the world once, `after` the fire.
 type Act = Box<dyn FnMut(&Vbus, &mut dyn Transport, &Seen) + Send>;
@@ -283,31 +254,7 @@ fn fly_plan(
     plan: &Plan,
     countdown_s: f64,
 ) -> Flown {
-    let rig = builtin::mock_rig().unwrap();
-    let nodes: Vec<_> = rig.nodes.iter().map(|n| (n.name.clone(), n.kind)).collect();
-    let mock_faults = fault
-        .mock
-        .iter()
-        .map(|t| {
-            let mut f = sled_config::mock::fault::FaultSpec::parse(t).unwrap();
-            f.resolve(&nodes, &rig.channels).unwrap();
-            f
-        })
-        .collect();
-    let cfg = MockConfig::resolve(
-        &rig,
-        ".".as_ref(),
-        &Overrides {
-            seed: Some(seed),
-            bus: Some(sled_host::cosim::BUS_NAME.into()),
-            faults: mock_faults,
-            test_seat: Some(TestSeat {
-                preset: builtin::seat_preset("B").unwrap(),
-                test: builtin::standard_test().unwrap(),
-            }),
-        },
-    )
-    .unwrap();
+    let cfg = mock_config(seed, &fault.mock, true);
     let mut w = CoSim::new(BusConfig::default()).unwrap();
     w.bus().set_faults(fault.from_start);
     let member = w.join().unwrap();
