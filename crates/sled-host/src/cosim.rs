@@ -143,10 +143,17 @@ impl CoSim {
                 continue;
             }
             // A node that asks for a time already past is woken now, once.
-            if node.next_wake().as_nanos() <= t_ns
-                && let Err(e) = node.wake(Timestamp::from_nanos(t_ns))
-            {
-                *ended = Some(e);
+            if node.next_wake().as_nanos() <= t_ns {
+                if let Err(e) = node.wake(Timestamp::from_nanos(t_ns)) {
+                    *ended = Some(e);
+                } else if node.next_wake().as_nanos() <= t_ns {
+                    // A node that does not move its next wake-up on would
+                    // stop simulated time: it is ended, and says why.
+                    *ended = Some(format!(
+                        "the node asked to be woken at {} ns again after running then: it would stop simulated time",
+                        node.next_wake().as_nanos()
+                    ));
+                }
             }
         }
     }
@@ -307,7 +314,11 @@ impl<'w> HostWorld<'w> {
 
     fn end_ctl(&mut self) {
         if let Some((lp, _io)) = self.ctl.take() {
-            self.ctl_report = Some(lp.report(RtGrant::default()));
+            let mut report = lp.report(RtGrant::default());
+            // The allocation counter is per thread, and here the thread runs
+            // the whole world: its count would not be the control loop's.
+            report.allocations_after_start = None;
+            self.ctl_report = Some(report);
         }
     }
 

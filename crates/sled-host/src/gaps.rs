@@ -46,6 +46,10 @@ const SKIPPED_KEPT: usize = 64;
 /// A node-time step this much beyond what the receive times allow is a clock
 /// jump, µs (the receive thread may run late by up to this much).
 const CLOCK_JUMP_SLACK_US: f64 = 50_000.0;
+/// Blocks the latency floor must cover before a step below it is taken for
+/// a clock jump; until then a doubtful step counts as missing samples (the
+/// safe side: data called missing can fail a verdict, never pass one).
+const FLOOR_MIN_BLOCKS: u64 = 32;
 
 /// What a block was.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,6 +88,9 @@ pub struct GapCounter {
     /// drops it below the floor by the jump, and a node that skipped
     /// sampling ticks leaves it where it was (both times moved on).
     floor_offset_us: Option<f64>,
+    /// Blocks the floor has been taken over: it is trusted only from
+    /// [`FLOOR_MIN_BLOCKS`] on (one late block is not a floor).
+    floor_blocks: u64,
     counts: StreamGaps,
 }
 
@@ -105,6 +112,7 @@ impl GapCounter {
             last: None,
             skipped: VecDeque::new(),
             floor_offset_us: None,
+            floor_blocks: 0,
             counts: StreamGaps {
                 node: node.to_string(),
                 class: class.to_string(),
@@ -170,7 +178,9 @@ impl GapCounter {
             // node's clock went back, the node did not restart.
             self.counts.clock_jumps += 1;
             self.seq.observe(seq);
-            self.floor_offset_us = None;
+            // The floor moves with the clock (by the jump, here negative).
+            let jump_us = dt_us - last.sets as f64 * self.period_us;
+            self.floor_offset_us = self.floor_offset_us.map(|f| f - jump_us);
             return self.accept(seq, stamp_us, sets, rx_ns, last.node_us + dt_us);
         }
         if dt_us < -(sets as f64 + 0.5) * self.period_us && !reorder_fits {
@@ -182,6 +192,7 @@ impl GapCounter {
             self.skipped.clear();
             self.seq.observe(seq);
             self.floor_offset_us = None;
+            self.floor_blocks = 0;
             return self.accept(seq, stamp_us, sets, rx_ns, stamp_us as f64);
         }
         match self.seq.observe(seq) {
@@ -221,12 +232,14 @@ impl GapCounter {
                     let beyond_us = dt_us - block_us;
                     let offset_us = rx_ns as f64 / 1e3 - (last.node_us + dt_us);
                     let below_floor = lost_blocks == 0
+                        && self.floor_blocks >= FLOOR_MIN_BLOCKS
                         && self
                             .floor_offset_us
                             .is_some_and(|floor| offset_us < floor - 0.5 * beyond_us);
                     if below_floor || dt_us > rx_step_us + CLOCK_JUMP_SLACK_US {
                         self.counts.clock_jumps += 1;
-                        self.floor_offset_us = None;
+                        // The floor moves with the clock, by the jump.
+                        self.floor_offset_us = self.floor_offset_us.map(|f| f - beyond_us);
                     } else {
                         let periods = (dt_us / self.period_us).round() as u64;
                         by_time = periods.saturating_sub(last.sets);
@@ -243,6 +256,7 @@ impl GapCounter {
         self.counts.received += sets;
         let offset_us = rx_ns as f64 / 1e3 - node_us;
         self.floor_offset_us = Some(self.floor_offset_us.map_or(offset_us, |f| f.min(offset_us)));
+        self.floor_blocks += 1;
         self.last = Some(Last {
             seq,
             stamp_us,
@@ -473,6 +487,22 @@ mod tests {
         }
         let g = c.counts();
         assert_eq!((g.missing(), g.clock_jumps, g.restarts), (0, 1, 0), "{g:?}");
+    }
+
+    /// A floor taken over too few blocks (one of them late) is not trusted:
+    /// skipped ticks right after the count starts are missing samples, not
+    /// a clock jump (found in review: the floor hid real loss).
+    #[test]
+    fn skipped_ticks_soon_after_the_count_starts_are_missing_not_a_jump() {
+        let mut c = GapCounter::new("dummy_daq", "dummy", 8, 24, 10_000.0);
+        for k in 0..40u64 {
+            // Block 0 arrives 2 ms late; the node skips 20 ticks before block 1.
+            let real_us = 1_000_000 + k * 700 + if k >= 1 { 2_000 } else { 0 };
+            let late_us = if k == 0 { 2_000 } else { 0 };
+            c.observe(k, real_us, 7, (real_us + 1_000 + late_us) * 1000);
+        }
+        let g = c.counts();
+        assert_eq!((g.missing(), g.clock_jumps), (20, 0), "{g:?}");
     }
 
     #[test]

@@ -185,7 +185,9 @@ pub fn spawn(
                 if sim.drain(&mut input) == 0 {
                     // The stop is looked at only on an empty queue: every
                     // input handed over before it is simulated.
-                    if stop.load(Ordering::Acquire) && input.is_empty() {
+                    // A producer that is gone (the runner failed to start
+                    // the control thread) hands nothing more either.
+                    if (stop.load(Ordering::Acquire) || input.is_abandoned()) && input.is_empty() {
                         break;
                     }
                     std::thread::sleep(Duration::from_millis(1));

@@ -46,6 +46,8 @@ struct Seen {
     firing_edges: u32,
     /// Every frame seen after the fire (for a probe that resends them).
     all: Vec<Frame>,
+    /// The sled's newest status.
+    status: Option<SledStatus>,
     last_state: Option<SledState>,
 }
 
@@ -99,6 +101,7 @@ impl SimNode for Probe {
                     seen.safe_ns.get_or_insert(r.timestamp.as_nanos());
                 }
                 seen.last_state = Some(st.state);
+                seen.status = Some(st);
             }
         }
         let reference = if self.on_arm {
@@ -398,6 +401,14 @@ fn frame_loss_is_counted_a_lost_fire_aborts_and_a_lossy_pulse_is_not_accepted() 
     assert_eq!(f.seen.firing_edges, 1);
     let verdict = f.result.acceptance.as_ref().unwrap();
     assert!(!verdict.passed, "{verdict:?}");
+    // Not accepted because the data are missing, whatever the checks say.
+    assert!(
+        verdict
+            .invalid
+            .as_deref()
+            .is_some_and(|w| w.contains("missing")),
+        "{verdict:?}"
+    );
 }
 
 #[test]
@@ -435,9 +446,10 @@ fn an_error_frame_burst_of_30_ms_is_ridden_through() {
 
 #[test]
 fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
-    // A second program on the bus: it replays every HOST_Arm and HOST_Fire
-    // it saw, and sends arms and fires of its own under a wrong key, every
-    // 20 ms from the fire on.
+    // A second program on the bus: from the moment the sled is armed, every
+    // 20 ms, it replays every HOST_Arm and HOST_Fire it saw and sends arms
+    // and fires of its own under a wrong key; so forged fires reach an armed
+    // sled in the countdown, and replayed fires a sled that has fired.
     let wrong = RigKey::from_bytes([7u8; 16]);
     let sent = Arc::new(std::sync::atomic::AtomicU32::new(0));
     let counter = sent.clone();
@@ -459,7 +471,7 @@ fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
             }),
             kill_rig_after: None,
             from_start: BusFaults::default(),
-            on_arm: false,
+            on_arm: true,
             mock: Vec::new(),
         },
     );
@@ -487,6 +499,7 @@ fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
         refused("refused fire: NotArmed") > 10,
         "replayed fires after the shot's fire"
     );
+    assert!(refused("refused arm: BadChallenge") > 10, "replayed arms");
 }
 
 #[test]
@@ -543,12 +556,29 @@ fn a_60_ms_stall_of_the_host_control_loop_mid_pulse_trips_the_sled_watchdog_firs
 #[test]
 fn a_disarm_that_cannot_be_sent_is_said_and_the_sled_still_cannot_fire() {
     const SUPERVISOR: usize = 4;
-    let mut fault = Fault::at(Duration::from_millis(500), |bus, _, _| {
-        bus.set_bus_off(SUPERVISOR, None).unwrap();
+    let plan = plan_with_window(Some(2.0));
+    let token = plan.token;
+    // 0.5 s after the arm the supervisor's member goes bus-off; from 2.1 s
+    // after the arm (the window has run out) a correctly signed HOST_Fire
+    // with the sled's current session and nonce goes out every 100 ms: a
+    // host (or anyone with the key) firing after the arm window.
+    let mut acts = 0u32;
+    let mut fault = Fault::at(Duration::from_millis(500), move |bus, me, seen| {
+        acts += 1;
+        if acts == 1 {
+            bus.set_bus_off(SUPERVISOR, None).unwrap();
+        } else if acts >= 17
+            && let Some(st) = &seen.status
+        {
+            let fire =
+                HostFire::signed(&RigKey::TEST, token, st.arm_session, st.challenge).unwrap();
+            let _ = me.send(&fire.to_frame().unwrap());
+        }
     });
     fault.on_arm = true;
+    fault.repeat = Some(Duration::from_millis(100));
     // Armed about 1 s into a 5 s countdown; the window is 2 s.
-    let f = fly_plan(18, fault, |_| {}, &plan_with_window(Some(2.0)), 5.0);
+    let f = fly_plan(18, fault, |_| {}, &plan, 5.0);
     assert!(f.seen.fault_ns.is_some(), "the fault was applied");
     let why = f.abort_reason();
     assert!(why.contains("arm window expired"), "{why}");
@@ -561,7 +591,17 @@ fn a_disarm_that_cannot_be_sent_is_said_and_the_sled_still_cannot_fire() {
         f.result.warnings
     );
     assert_eq!(f.seen.firing_edges, 0, "never fired");
-    assert!(f.seen.fires.is_empty(), "no HOST_Fire went out");
+    let refused = f
+        .rig()
+        .events()
+        .iter()
+        .filter(|e| e.text.contains("refused fire: NotArmed"))
+        .count();
+    assert!(
+        refused >= 2,
+        "the late signed fires were refused: {:?}",
+        f.rig().events()
+    );
     let state = f.rig().rig().sled().state();
     assert!(
         matches!(state, SledState::Idle | SledState::Safe),

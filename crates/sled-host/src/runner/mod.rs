@@ -205,8 +205,10 @@ impl Engines<'_> {
                 sim,
                 sim_stop,
             } => {
-                sim_stop.store(true, Ordering::Release);
+                // The control loop first: the simulator is told to stop only
+                // once the last input it will be handed is in its queue.
                 let ctl_report = ctl.take().and_then(|h| h.join().ok());
+                sim_stop.store(true, Ordering::Release);
                 let _ = rx_cmd.send(RxCommand::Stop);
                 let rx_sum = rx.take().and_then(|h| h.join().ok()).unwrap_or_default();
                 let sim_sum = sim.take().and_then(|h| h.join().ok()).unwrap_or_default();
