@@ -195,6 +195,24 @@ impl GapCounter {
             self.floor_blocks = 0;
             return self.accept(seq, stamp_us, sets, rx_ns, stamp_us as f64);
         }
+        // The counter looks back (or repeats) but node time went on by more
+        // than a block: a gap of half the counter's range or more (129 to
+        // 256 DAQ blocks, about 90-180 ms of a 10 kHz node) wrapped the
+        // counter. New data, and the gap is counted by node time; taken for
+        // a duplicate, it would be dropped and its hole not counted.
+        let wrapped = dt_us > (last.sets as f64 + 0.5) * self.period_us
+            && dt_us <= rx_step_us + CLOCK_JUMP_SLACK_US
+            && !self.skipped.iter().any(|(s, _)| *s == seq);
+        let looks_back = (seq + self.counter_modulus - last.seq) % self.counter_modulus
+            > self.counter_modulus / 2;
+        if wrapped && (looks_back || seq == last.seq) {
+            let periods = (dt_us / self.period_us).round() as u64;
+            self.counts.missing_by_time += periods.saturating_sub(last.sets);
+            self.seq.reset();
+            self.seq.observe(seq);
+            self.skipped.clear();
+            return self.accept(seq, stamp_us, sets, rx_ns, last.node_us + dt_us);
+        }
         match self.seq.observe(seq) {
             SeqEvent::Repeat => {
                 self.counts.duplicates += 1;
@@ -487,6 +505,37 @@ mod tests {
         }
         let g = c.counts();
         assert_eq!((g.missing(), g.clock_jumps, g.restarts), (0, 1, 0), "{g:?}");
+    }
+
+    /// A gap of 200 DAQ blocks wraps the 8-bit counter past half its range:
+    /// the next block looks older than the last by the counter, but it is
+    /// new data, and the 1400 samples between are missing (found in review:
+    /// it was dropped as a duplicate and the hole not counted).
+    #[test]
+    fn a_gap_past_half_the_counter_is_new_data_and_counted_by_node_time() {
+        let mut c = GapCounter::new("dummy_daq", "dummy", 8, 24, 10_000.0);
+        let mut recorded = 0;
+        for k in (0..100u64).chain(300..400) {
+            let real_us = 1_000_000 + k * 700;
+            if c.observe(k % 256, real_us, 7, (real_us + 1_000) * 1000) == Block::New {
+                recorded += 1;
+            }
+        }
+        let g = c.counts();
+        assert_eq!(recorded, 200, "{g:?}");
+        assert_eq!(
+            (g.missing(), g.duplicates, g.clock_jumps),
+            (1400, 0, 0),
+            "{g:?}"
+        );
+        // Exactly 256 blocks lost: the counter repeats, node time does not.
+        let mut c = GapCounter::new("dummy_daq", "dummy", 8, 24, 10_000.0);
+        for k in (0..50u64).chain(306..350) {
+            let real_us = 1_000_000 + k * 700;
+            c.observe(k % 256, real_us, 7, (real_us + 1_000) * 1000);
+        }
+        let g = c.counts();
+        assert_eq!((g.missing(), g.duplicates), (256 * 7, 0), "{g:?}");
     }
 
     /// A floor taken over too few blocks (one of them late) is not trusted:

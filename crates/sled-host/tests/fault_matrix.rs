@@ -716,3 +716,29 @@ fn every_frame_duplicated_fires_once_and_records_each_sample_once() {
         "belt_load times strictly increase"
     );
 }
+
+/// The dummy DAQ node off the bus for 120 ms mid-pulse: more than half its
+/// 8-bit block counter's range (about 171 blocks) goes by unseen. The hole
+/// is counted as missing samples (it was once taken for duplicates and
+/// dropped), and the shot is not accepted on those data.
+#[test]
+fn a_daq_node_off_the_bus_for_120_ms_leaves_a_counted_hole() {
+    let f = fly(
+        22,
+        Fault {
+            mock: vec!["dummy_daq:bus_off@100ms+120ms"],
+            ..Fault::none()
+        },
+    );
+    let gaps = f.result.missing_samples.as_ref().unwrap();
+    let dummy = gaps.streams.iter().find(|s| s.node == "dummy_daq").unwrap();
+    let missing = dummy.missing_by_sequence + dummy.missing_by_time;
+    // 120 ms at 10 kHz, give or take the blocks in flight at either end.
+    assert!((1100..=1300).contains(&missing), "{dummy:?}");
+    assert_eq!(dummy.duplicates, 0, "{dummy:?}");
+    if let Some(v) = &f.result.acceptance {
+        assert!(!v.passed && v.invalid.is_some(), "{v:?}");
+    }
+    let state = f.rig().rig().sled().state();
+    assert!(matches!(state, SledState::Safe), "sled {state}");
+}
