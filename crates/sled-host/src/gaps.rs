@@ -46,6 +46,10 @@ const SKIPPED_KEPT: usize = 64;
 /// A node-time step this much beyond what the receive times allow is a clock
 /// jump, µs (the receive thread may run late by up to this much).
 const CLOCK_JUMP_SLACK_US: f64 = 50_000.0;
+/// The largest step back in node time taken for a clock jump with the
+/// counter going on, µs; beyond it the node restarted (its clock starts near
+/// zero at boot), even if its first counter value happens to follow the last.
+const MAX_BACK_JUMP_US: f64 = 1_000_000.0;
 /// Blocks the latency floor must cover before a step below it is taken for
 /// a clock jump; until then a doubtful step counts as missing samples (the
 /// safe side: data called missing can fail a verdict, never pass one).
@@ -173,6 +177,7 @@ impl GapCounter {
             && !reorder_fits
             && contiguous
             && rx_step_us < CLOCK_JUMP_SLACK_US
+            && dt_us > -MAX_BACK_JUMP_US
         {
             // The counter goes on and the frames keep their pace: the
             // node's clock went back, the node did not restart.
