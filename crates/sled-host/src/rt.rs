@@ -117,15 +117,10 @@ fn pin_to_cpu(cpu: usize) -> Result<String, String> {
     }
 }
 
-/// Nanoseconds on CLOCK_MONOTONIC — the clock the deadlines use.
+/// Nanoseconds on CLOCK_MONOTONIC — the clock the deadlines use, read
+/// through the project's one clock (`sled_time`).
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid out-pointer; CLOCK_MONOTONIC always exists.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    sled_time::monotonic_now().as_nanos()
 }
 
 fn sleep_until_ns(deadline_ns: u64) {
