@@ -106,8 +106,9 @@ impl CoSim {
 
     /// Stalls the host's control loop for `length`, starting `after` the
     /// fire (a fault-matrix row: the thread descheduled, or the machine
-    /// paused): its ticks in that span do not run, and the first after it
-    /// runs late and counts the ones it missed, as the OS timer's would.
+    /// paused): the tick it was asleep for runs late, at the stall's end,
+    /// and the next wake-up skips to the last deadline due and counts the
+    /// ticks between as missed, as the OS timer (`rt::Periodic`) does.
     /// The receive loop and the rig go on.
     pub fn stall_control_after_fire(&mut self, after: Duration, length: Duration) {
         self.control_stall = Some((after, length));
@@ -252,29 +253,40 @@ impl<'w> HostWorld<'w> {
                 Some(w) => w,
                 None => {
                     let period = self.grid.period_ns;
-                    let deadline_ns = self.grid.start_ns + self.next_tick * period;
+                    let now_ns = self.world.now_ns();
+                    let mut tick = self.next_tick;
+                    let mut deadline_ns = self.grid.start_ns + tick * period;
                     if let Some((from, to)) = self.stall_window()
                         && (from..to).contains(&deadline_ns)
                     {
-                        // Stalled: the thread wakes at the stall's end, late
-                        // for the last tick due by then, past the ones
-                        // before it (as `Periodic::wait` counts them).
-                        let missed = (to - deadline_ns) / period;
+                        // Stalled while asleep for this tick: the thread
+                        // wakes at the stall's end, late for it, and runs it
+                        // then (as `Periodic::wait` returns it); the next
+                        // wake-up finds the ticks since missed.
                         self.late_wake = Some(Wake {
-                            tick: self.next_tick + missed,
-                            deadline_ns: deadline_ns + missed * period,
+                            tick,
+                            deadline_ns,
                             woke_ns: to,
-                            missed,
+                            missed: 0,
                         });
-                        self.next_tick += missed + 1;
+                        self.next_tick = tick + 1;
                         return;
                     }
-                    self.next_tick += 1;
+                    // Past more than one deadline (after a stall): skip to
+                    // the last one due and count the rest missed, keeping
+                    // the phase, as `Periodic::wait` does.
+                    let mut missed = 0;
+                    if now_ns > deadline_ns + period {
+                        missed = (now_ns - deadline_ns) / period;
+                        tick += missed;
+                        deadline_ns = self.grid.start_ns + tick * period;
+                    }
+                    self.next_tick = tick + 1;
                     Wake {
-                        tick: self.next_tick - 1,
+                        tick,
                         deadline_ns,
-                        woke_ns: deadline_ns,
-                        missed: 0,
+                        woke_ns: deadline_ns.max(now_ns),
+                        missed,
                     }
                 }
             };
