@@ -10,8 +10,8 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use sled_can::OpenOptions;
 use sled_can::clock::{Clock, MonotonicClock};
+use sled_config::load;
 use sled_config::mock::FaultSpec;
-use sled_config::{NodeKind, load};
 use sled_mock::config::TestSeat;
 use sled_mock::runner::{self, StopWhen};
 use sled_mock::{MockConfig, Overrides, Rig};
@@ -192,15 +192,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         PathBuf::from(".")
     };
-    let nodes: Vec<(String, NodeKind)> =
-        rig.nodes.iter().map(|n| (n.name.clone(), n.kind)).collect();
-    let mut faults = Vec::new();
-    for text in &args.faults {
-        let mut f = FaultSpec::parse(text).map_err(|e| anyhow::anyhow!("--fault: {e}"))?;
-        f.resolve(&nodes, &rig.channels)
-            .map_err(|e| anyhow::anyhow!("--fault: {e}"))?;
-        faults.push(f);
-    }
+    let faults = args
+        .faults
+        .iter()
+        .map(|text| FaultSpec::parse_for(text, &rig).map_err(|e| anyhow::anyhow!("--fault: {e}")))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let test_seat = match &args.test {
         Some(path) => {
             let cat = common::catalog(None)?;

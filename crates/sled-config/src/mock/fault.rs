@@ -357,6 +357,17 @@ impl FaultSpec {
         })
     }
 
+    /// Parses a spec and checks it against `rig` ([`FaultSpec::parse`] then
+    /// [`FaultSpec::resolve`]): what `sledctl mock-rig --fault` and the tests
+    /// that inject faults call.
+    pub fn parse_for(text: &str, rig: &crate::RigConfig) -> Result<FaultSpec, String> {
+        let mut f = FaultSpec::parse(text)?;
+        let nodes: Vec<(String, NodeKind)> =
+            rig.nodes.iter().map(|n| (n.name.clone(), n.kind)).collect();
+        f.resolve(&nodes, &rig.channels)?;
+        Ok(f)
+    }
+
     /// Checks the target against the rig's nodes and channels and rewrites a
     /// node given by its protocol name (`daq_dummy`) to the rig's name.
     pub fn resolve(

@@ -43,14 +43,9 @@ pub fn plan_with_window(arm_window_s: Option<f64>) -> Plan {
 /// standard test's seat (`with_seat`) and the given fault specs.
 pub fn mock_config(seed: u64, faults: &[&str], with_seat: bool) -> MockConfig {
     let rig = builtin::mock_rig().unwrap();
-    let nodes: Vec<_> = rig.nodes.iter().map(|n| (n.name.clone(), n.kind)).collect();
     let faults = faults
         .iter()
-        .map(|t| {
-            let mut f = FaultSpec::parse(t).unwrap();
-            f.resolve(&nodes, &rig.channels).unwrap();
-            f
-        })
+        .map(|t| FaultSpec::parse_for(t, &rig).unwrap())
         .collect();
     MockConfig::resolve(
         &rig,

@@ -19,14 +19,9 @@ pub fn rig_config() -> sled_config::RigConfig {
 
 pub fn config_with(faults: &[&str], seed: u64) -> MockConfig {
     let rig = rig_config();
-    let nodes: Vec<_> = rig.nodes.iter().map(|n| (n.name.clone(), n.kind)).collect();
     let faults = faults
         .iter()
-        .map(|t| {
-            let mut f = FaultSpec::parse(t).unwrap();
-            f.resolve(&nodes, &rig.channels).unwrap();
-            f
-        })
+        .map(|t| FaultSpec::parse_for(t, &rig).unwrap())
         .collect();
     MockConfig::resolve(
         &rig,
