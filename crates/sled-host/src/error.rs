@@ -85,17 +85,7 @@ impl HostError {
 mod tests {
     use super::*;
 
-    /// What anyhow's `{:#}` prints: the error and each source, joined.
-    fn chain_text(e: &dyn std::error::Error) -> String {
-        let mut text = e.to_string();
-        let mut next = e.source();
-        while let Some(s) = next {
-            text.push_str(": ");
-            text.push_str(&s.to_string());
-            next = s.source();
-        }
-        text
-    }
+    use sled_testkit::error_chain_text as chain_text;
 
     #[test]
     fn a_record_error_is_printed_once() {

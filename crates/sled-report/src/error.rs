@@ -112,17 +112,7 @@ pub type Result<T, E = ReportError> = std::result::Result<T, E>;
 mod tests {
     use super::*;
 
-    /// What anyhow's `{:#}` prints: the error and each source, joined.
-    fn chain_text(e: &dyn std::error::Error) -> String {
-        let mut text = e.to_string();
-        let mut next = e.source();
-        while let Some(s) = next {
-            text.push_str(": ");
-            text.push_str(&s.to_string());
-            next = s.source();
-        }
-        text
-    }
+    use sled_testkit::error_chain_text as chain_text;
 
     #[test]
     fn a_wrapped_cause_is_printed_once() {

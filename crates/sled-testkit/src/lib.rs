@@ -267,3 +267,16 @@ pub fn chromium_screenshot(page: &Path, out: &Path, width: u32, height: u32) {
         out.display()
     );
 }
+
+/// What anyhow's `{:#}` prints of an error: its text and each source's,
+/// joined by `": "` (the tests that check a cause is said once).
+pub fn error_chain_text(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut next = e.source();
+    while let Some(s) = next {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        next = s.source();
+    }
+    text
+}
