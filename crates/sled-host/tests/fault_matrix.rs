@@ -120,9 +120,7 @@ impl SimNode for Probe {
             } else {
                 seen.fault_ns = Some(t.max(seen.fault_ns.unwrap_or(0)));
             }
-            let snapshot = seen.clone();
-            drop(seen);
-            (self.act)(&self.bus, self.member.as_mut(), &snapshot);
+            (self.act)(&self.bus, self.member.as_mut(), &seen);
         }
         self.next = Timestamp::from_nanos(t + 100_000);
         Ok(())
@@ -230,6 +228,14 @@ impl Flown {
         let (f, s) = (self.seen.fault_ns.unwrap(), self.seen.safe_ns.unwrap());
         (s as f64 - f as f64) * 1e-6
     }
+    fn assert_completed(&self) {
+        assert_eq!(
+            self.result.outcome,
+            Outcome::Completed,
+            "{:?}",
+            self.result.warnings
+        );
+    }
     fn abort_reason(&self) -> String {
         match &self.result.outcome {
             Outcome::Aborted { reason } => reason.clone(),
@@ -304,12 +310,7 @@ const HOST_MEMBERS: [usize; 3] = [2, 3, 4];
 #[test]
 fn a_clean_bus_completes_and_fires_once() {
     let f = fly(11, Fault::none());
-    assert_eq!(
-        f.result.outcome,
-        Outcome::Completed,
-        "{:?}",
-        f.result.warnings
-    );
+    f.assert_completed();
     assert_eq!(f.seen.firing_edges, 1);
     assert_eq!(f.seen.fires.len(), 1, "one HOST_Fire on the wire");
 }
@@ -392,12 +393,7 @@ fn frame_loss_is_counted_a_lost_fire_aborts_and_a_lossy_pulse_is_not_accepted() 
     // 6 %: the shot flies and completes; its pulse, with 6 % of its
     // samples missing, is marked invalid and not accepted.
     let f = lossy(0.06);
-    assert_eq!(
-        f.result.outcome,
-        Outcome::Completed,
-        "{:?}",
-        f.result.warnings
-    );
+    f.assert_completed();
     assert_eq!(f.seen.firing_edges, 1);
     let verdict = f.result.acceptance.as_ref().unwrap();
     assert!(!verdict.passed, "{verdict:?}");
@@ -435,12 +431,7 @@ fn an_error_frame_burst_of_30_ms_is_ridden_through() {
             kill_rig_after: None,
         },
     );
-    assert_eq!(
-        f.result.outcome,
-        Outcome::Completed,
-        "{:?}",
-        f.result.warnings
-    );
+    f.assert_completed();
     assert!(f.world.bus().stats().error_frames > 10);
 }
 
@@ -475,12 +466,7 @@ fn a_second_host_cannot_arm_or_fire_and_the_shot_fires_once() {
             mock: Vec::new(),
         },
     );
-    assert_eq!(
-        f.result.outcome,
-        Outcome::Completed,
-        "{:?}",
-        f.result.warnings
-    );
+    f.assert_completed();
     assert_eq!(f.seen.firing_edges, 1, "the sled fired exactly once");
     let sent = sent.load(std::sync::atomic::Ordering::Relaxed);
     assert!(
@@ -651,12 +637,7 @@ fn a_node_clock_jump_mid_pulse_is_counted_as_a_jump_not_as_loss() {
             ..Fault::none()
         },
     );
-    assert_eq!(
-        f.result.outcome,
-        Outcome::Completed,
-        "{:?}",
-        f.result.warnings
-    );
+    f.assert_completed();
     let gaps = f.result.missing_samples.as_ref().unwrap();
     let dummy = gaps.streams.iter().find(|s| s.node == "dummy_daq").unwrap();
     assert!(dummy.clock_jumps >= 1, "{dummy:?}");
@@ -694,12 +675,7 @@ fn every_frame_duplicated_fires_once_and_records_each_sample_once() {
             ..Fault::none()
         },
     );
-    assert_eq!(
-        f.result.outcome,
-        Outcome::Completed,
-        "{:?}",
-        f.result.warnings
-    );
+    f.assert_completed();
     assert_eq!(f.seen.firing_edges, 1);
     let gaps = f.result.missing_samples.as_ref().unwrap();
     for s in &gaps.streams {
