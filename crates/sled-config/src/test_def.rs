@@ -163,6 +163,34 @@ impl TestConfig {
     pub fn seat_with_overrides(&self, base: &SeatPreset) -> SeatPreset {
         base.with_overrides(&self.seat_overrides)
     }
+
+    /// The simulator's inputs for this test on `preset` (the preset
+    /// *before* the test's overrides; they are applied here). The one
+    /// place a test definition (SI, Table II codes) meets the model (the
+    /// report's units, lb and in): the host's plan and record, the mock
+    /// rig's seat and a replay of a record without set-up metadata call it.
+    pub fn model_inputs(
+        &self,
+        preset: &SeatPreset,
+    ) -> Result<(sled_model::SeatParams, sled_model::Scenario), sled_model::ModelError> {
+        let seat = self.seat_with_overrides(preset);
+        let params = sled_model::SeatParams::from_codes(seat.values.iter().map(|(k, v)| (*k, *v)))?;
+        Ok((params, self.scenario()))
+    }
+
+    /// The simulator's scenario for this test: load limiter, belt and
+    /// harness slack in inches, QUO; the report's seat routine.
+    pub fn scenario(&self) -> sled_model::Scenario {
+        sled_model::Scenario {
+            load_limiter: self.load_limiter.model(),
+            belt_slack_in: self.belt_slack_in(),
+            harness: self.harness.then(|| sled_model::Harness {
+                slack_in: self.harness_slack_in(),
+            }),
+            quo: self.quo,
+            ..sled_model::Scenario::default()
+        }
+    }
 }
 
 /// Reads a test from its root table; pulse and acceptance ids are checked
@@ -374,6 +402,38 @@ pub(crate) fn parse(
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    #[test]
+    fn the_standard_test_is_the_reports_standard_case() {
+        use sled_model::{LoadLimiter, SeatParams};
+        let test = crate::builtin::standard_test().unwrap();
+        let preset = crate::builtin::seat_preset("B").unwrap();
+        let (params, scenario) = test.model_inputs(&preset).unwrap();
+        assert_eq!(params, SeatParams::report_column(Column::B));
+        match scenario.load_limiter {
+            LoadLimiter::Lbf(f) => assert!((f - 5660.0).abs() < 1e-6, "{f}"),
+            other => panic!("{other:?}"),
+        }
+        // 5660 lbf is 25 G of column B's occupied weight (226.4 lb).
+        assert!((LoadLimiter::G(25.0).lbf(&params) - 5660.0).abs() < 0.5);
+        assert_eq!(scenario.quo, 0.2);
+        assert_eq!(scenario.belt_slack_in, 0.0);
+        assert!(scenario.harness.is_none());
+    }
+
+    #[test]
+    fn overrides_and_g_limiters_reach_the_model() {
+        let mut test = crate::builtin::far25_test2().unwrap();
+        test.seat_overrides.insert("CAY2F", 1.5);
+        test.harness = true;
+        test.harness_slack_m = 0.0254;
+        let preset = crate::builtin::seat_preset("B").unwrap();
+        let (params, scenario) = test.model_inputs(&preset).unwrap();
+        assert_eq!(params.cay2f, 1.5);
+        assert_eq!(scenario.load_limiter, sled_model::LoadLimiter::G(25.0));
+        assert_eq!(scenario.quo, 0.0);
+        assert!((scenario.harness.unwrap().slack_in - 1.0).abs() < 1e-12);
+    }
 
     #[test]
     fn a_setting_reads_and_converts_one_way() {

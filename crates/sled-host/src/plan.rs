@@ -236,7 +236,8 @@ impl Plan {
         let token = test_token(&canonical_test_bytes(&req.test), upload.crc());
 
         // The prediction: the simulator on the command pulse.
-        let model = crate::scenario::model(&req.test, &req.seat)?;
+        let (params, scenario) = req.test.model_inputs(&req.seat)?;
+        let model = sled_model::Model::new(params, scenario)?;
         let prediction = predict(&model, &command_mps2, dt, hold_end, brake_start)?;
         warnings.extend(prediction_warnings(&prediction, &channels, &req.test));
 
@@ -540,7 +541,7 @@ fn prediction_warnings(p: &Prediction, channels: &ChannelMap, test: &TestConfig)
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
     use sled_config::{SimOutput, builtin};

@@ -368,16 +368,7 @@ fn seat_setup(
     let (preset, mut scenario) = match test {
         Some(ts) => {
             let preset = ts.test.seat_with_overrides(&ts.preset);
-            let scenario = Scenario {
-                load_limiter: ts.test.load_limiter.model(),
-                belt_slack_in: ts.test.belt_slack_in(),
-                harness: ts.test.harness.then(|| Harness {
-                    slack_in: ts.test.harness_slack_in(),
-                }),
-                quo: ts.test.quo,
-                ..Scenario::default()
-            };
-            (preset, scenario)
+            (preset, ts.test.scenario())
         }
         None => {
             let name = sec.preset.clone().unwrap_or_else(|| "B".into());

@@ -104,22 +104,14 @@ impl SimSetup {
                     .into(),
             });
         };
-        let preset = test.seat_with_overrides(seat);
-        let params = params_from_codes(
-            preset.values.iter().map(|(k, v)| (*k, *v)),
-            "the attached seat preset with the test's overrides",
-        )?;
-        let scenario = Scenario {
-            load_limiter: LoadLimiter::Lbf(test.load_limiter.force_lbf(&preset)),
-            belt_slack_in: test.belt_slack_in(),
-            harness: test.harness.then(|| Harness {
-                slack_in: test.harness_slack_in(),
-            }),
-            quo: test.quo,
-            seat_law: SeatLaw::Ratchet,
-        };
+        let (params, scenario) = test.model_inputs(seat).map_err(|e| {
+            ReportError::model(
+                "the attached seat preset with the test's overrides".to_string(),
+                e,
+            )
+        })?;
         Ok(SimSetup {
-            seat: preset.name.clone(),
+            seat: test.seat_with_overrides(seat).name.clone(),
             params,
             scenario,
             method: Method::default(),

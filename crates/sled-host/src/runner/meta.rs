@@ -268,7 +268,7 @@ pub(super) fn write_metadata(
             warnings: &plan.warnings,
         },
     )?;
-    let (params, scenario) = crate::scenario::model_inputs(test, &r.seat)?;
+    let (params, scenario) = test.model_inputs(&r.seat)?;
     let mut sc = BTreeMap::new();
     sc.insert("scenario".to_string(), format!("{scenario:?}"));
     for (code, v) in params.to_codes() {
