@@ -3,8 +3,8 @@
 //! clock, no threads and no `unsafe` (time comes in as arguments).
 //!
 //! - [`state`]: the shot's state machine (Disconnected → Idle → Armed →
-//!   Firing → Braking → Safe, Aborted from anywhere), its arm blockers and
-//!   abort reasons.
+//!   Firing → Braking → Safe, Aborted from anywhere) and its arm blockers;
+//!   [`abort`]: the one abort cause, its text and its wire code.
 //! - [`control`]: the setpoint law (feedforward plus feedback), and [`ilc`]
 //!   the shot-to-shot learning update.
 //! - [`limits`]: the in-shot limit monitor; [`watchdog`]: the node
@@ -16,6 +16,7 @@
 //! runner, and re-exports these modules under the same names.
 #![forbid(unsafe_code)]
 
+pub mod abort;
 pub mod control;
 pub mod ilc;
 pub mod limits;

@@ -8,7 +8,7 @@
 
 use sled_units::STANDARD_GRAVITY_MPS2 as G;
 
-use crate::state::AbortReason;
+use crate::abort::{AbortReason, LimitKind};
 
 /// The limits in force during a shot.
 #[derive(Debug, Clone, PartialEq)]
@@ -108,7 +108,13 @@ impl Monitor {
     /// [`AbortReason`] (allocates its text: for callers off the control
     /// thread; the control thread calls [`Monitor::check_violation`]).
     pub fn check(&mut self, s: &Sample<'_>) -> Option<AbortReason> {
-        self.check_violation(s).map(|v| v.reason(&self.channels))
+        let v = self.check_violation(s)?;
+        let channels = &self.channels;
+        Some(v.reason(&|i| {
+            channels
+                .get(i)
+                .map_or_else(|| format!("channel #{i}"), |c| c.name.clone())
+        }))
     }
 
     /// Checks one tick without allocating; returns the first violation found.
@@ -209,19 +215,14 @@ pub enum Violation {
 }
 
 impl Violation {
-    /// The abort reason, naming channels from `channels` (the monitor's list).
-    pub fn reason(&self, channels: &[Channel]) -> AbortReason {
-        let name = |i: usize| {
-            channels
-                .get(i)
-                .map_or_else(|| format!("channel #{i}"), |c| c.name.clone())
-        };
+    /// The abort reason, naming the monitor's channels by `name`.
+    pub fn reason(&self, name: &dyn Fn(usize) -> String) -> AbortReason {
         match *self {
             Violation::OverTravel {
                 position_m,
                 limit_m,
             } => AbortReason::LimitExceeded {
-                what: "sled position (over-travel)".into(),
+                kind: LimitKind::OverTravel,
                 value: position_m,
                 limit: limit_m,
                 unit: "m".into(),
@@ -230,7 +231,7 @@ impl Violation {
                 velocity_mps,
                 limit_mps,
             } => AbortReason::LimitExceeded {
-                what: "sled speed (over-speed)".into(),
+                kind: LimitKind::OverSpeed,
                 value: velocity_mps,
                 limit: limit_mps,
                 unit: "m/s".into(),

@@ -39,90 +39,7 @@ impl fmt::Display for TestToken {
     }
 }
 
-/// Why an abort happened; recorded as the test's outcome.
-#[derive(Debug, Clone, PartialEq)]
-pub enum AbortReason {
-    /// The operator pressed abort or Ctrl-C.
-    Operator,
-    /// A node's heartbeat was missed for the configured number of periods.
-    HeartbeatLost { node: String },
-    /// A kinematic or load limit was exceeded (over-travel, over-speed, ...).
-    LimitExceeded {
-        what: String,
-        value: f64,
-        limit: f64,
-        unit: String,
-    },
-    /// A measurement channel reached its range.
-    ChannelSaturated { channel: String },
-    /// A measurement channel stopped changing while the sled accelerated.
-    ChannelStuck { channel: String, duration_ms: f64 },
-    /// The measured sled acceleration left the command by more than allowed.
-    AccelOffCommand {
-        error_g: f64,
-        allowed_g: f64,
-        duration_ms: f64,
-    },
-    /// The recorder's queue overflowed: data would be lost.
-    RecorderOverflow { channel: String },
-    /// The control loop overran its deadline too many times in a row.
-    OverrunStreak { count: u32 },
-    /// The sled node reported a fault.
-    SledFault { code: u32, text: String },
-    /// The sled node went safe on its own (its watchdog, or a local trip).
-    SledWentSafe { text: String },
-    /// A DAQ node reported a fault during the shot.
-    NodeFault { node: String, text: String },
-    /// The shot's sequence could not go on (the sled did not take the fire,
-    /// did not come to rest, refused a command).
-    Sequence { text: String },
-}
-
-impl fmt::Display for AbortReason {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            AbortReason::Operator => write!(f, "operator abort"),
-            AbortReason::HeartbeatLost { node } => write!(f, "heartbeat lost: {node}"),
-            AbortReason::LimitExceeded {
-                what,
-                value,
-                limit,
-                unit,
-            } => write!(
-                f,
-                "limit exceeded: {what} {value:.3} {unit} > {limit:.3} {unit}"
-            ),
-            AbortReason::ChannelSaturated { channel } => {
-                write!(f, "channel at saturation: {channel}")
-            }
-            AbortReason::ChannelStuck {
-                channel,
-                duration_ms,
-            } => write!(
-                f,
-                "channel stuck: {channel} did not change for {duration_ms:.0} ms while the sled accelerated"
-            ),
-            AbortReason::AccelOffCommand {
-                error_g,
-                allowed_g,
-                duration_ms,
-            } => write!(
-                f,
-                "sled acceleration off the command by {error_g:.2} g (allowed {allowed_g:.2} g) for {duration_ms:.1} ms"
-            ),
-            AbortReason::RecorderOverflow { channel } => {
-                write!(f, "recorder overflow on {channel}")
-            }
-            AbortReason::OverrunStreak { count } => {
-                write!(f, "control loop overran {count} periods in a row")
-            }
-            AbortReason::SledFault { code, text } => write!(f, "sled fault {code}: {text}"),
-            AbortReason::SledWentSafe { text } => write!(f, "sled went safe: {text}"),
-            AbortReason::NodeFault { node, text } => write!(f, "node {node} fault: {text}"),
-            AbortReason::Sequence { text } => f.write_str(text),
-        }
-    }
-}
+pub use crate::abort::{AbortNames, AbortReason, LimitKind};
 
 /// What keeps the rig from being armed; every blocker is reported.
 #[derive(Debug, Clone, PartialEq)]
@@ -673,7 +590,7 @@ mod tests {
                 node: "daq1".into(),
             },
             AbortReason::LimitExceeded {
-                what: "sled position".into(),
+                kind: LimitKind::OverTravel,
                 value: 4.2,
                 limit: 4.0,
                 unit: "m".into(),

@@ -15,7 +15,7 @@
 
 /// What the control thread measured (`Live::ticks`, `late_ticks`,
 /// `max_lateness_ns`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct TimerSample {
     /// Ticks run so far (missed ones included).
     pub ticks: u64,

@@ -166,14 +166,12 @@ fn one(rate_hz: u32, seconds: f64, loaded: bool) -> Outcome {
 
     // The simulator alongside (loaded runs): lockstep on the measured sled
     // acceleration for the whole run.
-    let sim_stop = Arc::new(AtomicBool::new(false));
     let sim_h = loaded.then(|| {
         lockstep::spawn(
             plan.stream(),
             sim_c,
             sim_record,
             seconds + 5.0,
-            sim_stop.clone(),
             live.clone(),
         )
         .unwrap()
@@ -293,14 +291,11 @@ fn one(rate_hz: u32, seconds: f64, loaded: bool) -> Outcome {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let _ = cmd_p.push(CtlCommand::Stop);
-    let report = ctl_h.join().unwrap();
+    let report = ctl_h.stop().unwrap();
     stop.store(true, Ordering::Relaxed);
-    sim_stop.store(true, Ordering::Relaxed);
-    let _ = _rx_cmd_tx.send(sled_host::rx::RxCommand::Stop);
     let _ = sled_h.join();
-    let _ = rx_h.join();
-    let sim_steps = sim_h.map_or(0, |h| h.join().unwrap().steps);
+    let _ = rx_h.stop();
+    let sim_steps = sim_h.map_or(0, |h| h.stop().unwrap().steps);
     for h in hogs {
         let _ = h.join();
     }

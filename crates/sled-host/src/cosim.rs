@@ -184,6 +184,9 @@ pub struct HostWorld<'w> {
     next_tick: u64,
     /// A wake-up that runs late (after a control stall), when it is due.
     late_wake: Option<Wake>,
+    /// The control loop is asked to stop (its worker's stop request on a
+    /// thread).
+    stopping: bool,
 }
 
 impl std::fmt::Debug for HostWorld<'_> {
@@ -213,6 +216,7 @@ impl<'w> HostWorld<'w> {
             grid,
             next_tick: 1,
             late_wake: None,
+            stopping: false,
         }
     }
 
@@ -292,7 +296,7 @@ impl<'w> HostWorld<'w> {
             };
             if let Some((lp, io)) = self.ctl.as_mut() {
                 let now = self.world.now_ns();
-                if !lp.period(io, &wake, || now) {
+                if !lp.period(io, &wake, || now, self.stopping) {
                     self.end_ctl();
                 }
             }
@@ -334,11 +338,13 @@ impl<'w> HostWorld<'w> {
         }
     }
 
-    /// Ends the shot's engines (the control loop first, on a Stop the
-    /// caller latched, then the receive loop and the simulator) and
-    /// returns their reports, as the joins of a real shot do.
+    /// Ends the shot's engines (the control loop first: it is asked to
+    /// stop and runs its last period; then the receive loop and the
+    /// simulator) and returns their reports, as the stops of a real shot's
+    /// workers do.
     pub fn finish(&mut self) -> (Option<CtlReport>, RxSummary, LockstepSummary) {
-        // The control loop sees the latched Stop on its next tick.
+        self.stopping = true;
+        // The control loop sees the stop request on its next tick.
         for _ in 0..4 {
             if self.ctl.is_none() {
                 break;

@@ -33,6 +33,7 @@ use sled_protocol::msg::{
     HostState, HostTimeSync, PROTOCOL_VERSION, SetpointMode, SledState,
 };
 use sled_record::{Level, LoopTiming, Producer, SignalGroup};
+use sled_worker::{Stop, Worker, WorkerError};
 
 use crate::control::{self, Gains};
 use crate::limits::{self, Limits, Monitor};
@@ -379,7 +380,6 @@ impl Controller {
             }
             CtlCommand::Abort { reason } => self.begin_abort(reason, now_ns, out),
             CtlCommand::StopHeartbeat => self.heartbeat_on = false,
-            CtlCommand::Stop => {}
         }
     }
 
@@ -828,27 +828,32 @@ impl TickGrid {
     }
 }
 
-/// Starts the control thread. It runs until it receives
-/// [`CtlCommand::Stop`], and returns its timing report.
+/// Starts the control thread: a worker that runs one period per wake-up
+/// of the OS timer until it is asked to stop (or its supervisor is gone),
+/// and returns its timing report.
 pub fn spawn(
     controller: Controller,
     mut io: CtlIo,
     opts: SpawnOptions,
-) -> std::io::Result<std::thread::JoinHandle<CtlReport>> {
-    std::thread::Builder::new()
-        .name("sled-control".into())
-        .spawn(move || {
-            let grant = rt::apply(&opts.rt);
-            run_loop(controller, &mut io, opts.start_ns, grant)
-        })
+) -> Result<Worker<CtlReport>, WorkerError> {
+    Worker::spawn("sled-control", move |stop| {
+        let grant = rt::apply(&opts.rt);
+        run_loop(controller, &mut io, opts.start_ns, grant, &stop)
+    })
 }
 
-fn run_loop(c: Controller, io: &mut CtlIo, start_ns: u64, grant: RtGrant) -> CtlReport {
+fn run_loop(
+    c: Controller,
+    io: &mut CtlIo,
+    start_ns: u64,
+    grant: RtGrant,
+    stop: &Stop,
+) -> CtlReport {
     let mut timer = Periodic::starting_at(c.cfg.period_ns, start_ns);
     let mut lp = CtlLoop::new(c);
     loop {
         let wake = timer.wait();
-        if !lp.period(io, &wake, rt::monotonic_ns) {
+        if !lp.period(io, &wake, rt::monotonic_ns, stop.requested()) {
             break;
         }
     }
@@ -890,27 +895,28 @@ impl CtlLoop {
         &self.c
     }
 
-    /// Runs the period of `wake`; false when the loop is to end (a Stop,
-    /// or a supervisor that is gone).
-    pub fn period(&mut self, io: &mut CtlIo, wake: &Wake, now_ns: impl Fn() -> u64) -> bool {
+    /// Runs the period of `wake`; false when the loop is to end: its
+    /// owner asked it to `stop` (this period is still run in full), or the
+    /// supervisor is gone.
+    pub fn period(
+        &mut self,
+        io: &mut CtlIo,
+        wake: &Wake,
+        now_ns: impl Fn() -> u64,
+        stop: bool,
+    ) -> bool {
         let period = self.c.cfg.period_ns;
         let c = &mut self.c;
         let out = &mut self.out;
-        let mut stopping = false;
+        let mut stopping = stop;
         out.clear();
-        // Commands first (a Stop or an Abort is never delayed by data).
+        // Commands first (an abort is never delayed by data).
         while let Ok(cmd) = io.commands.pop() {
-            if cmd == CtlCommand::Stop {
-                stopping = true;
-            }
             c.on_command(cmd, wake.deadline_ns, out);
         }
-        // Then the must-deliver requests, which need no room in the queue.
+        // Then the must-deliver request, which needs no room in the queue.
         if let Some(reason) = io.live.latch.take_abort() {
             c.on_command(CtlCommand::Abort { reason }, wake.deadline_ns, out);
-        }
-        if io.live.latch.stop_requested() {
-            stopping = true;
         }
         // A supervisor that is gone cannot confirm anything: a shot it left
         // armed or flying is aborted, and the thread ends.
@@ -1666,8 +1672,7 @@ mod tests {
             }
             std::thread::sleep(std::time::Duration::from_millis(1));
         }
-        cmd_p.push(CtlCommand::Stop).unwrap();
-        let report = h.join().unwrap();
+        let report = h.stop().unwrap();
         assert!(
             matches!(why, Some(CtlAbort::OverrunStreak { count: 5 })),
             "{why:?}"
@@ -1694,7 +1699,7 @@ mod tests {
         rtrb::Producer<CtlCommand>,
         rtrb::Consumer<CtlEvent>,
         Arc<Live>,
-        std::thread::JoinHandle<CtlReport>,
+        Worker<CtlReport>,
     ) {
         let n = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -1734,12 +1739,13 @@ mod tests {
         (bus, listen, cmd_p, ev_c, live, h)
     }
 
-    /// Joins `h`, failing the test (instead of hanging it) if the thread
-    /// does not end within 10 s.
-    fn join_within(h: std::thread::JoinHandle<CtlReport>) -> CtlReport {
+    /// Stops `w` (`ask`: with a stop request; otherwise waits for it to
+    /// end on its own), failing the test (instead of hanging it) if the
+    /// thread does not end within 10 s.
+    fn end_within(w: Worker<CtlReport>, ask: bool) -> CtlReport {
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
-            let _ = tx.send(h.join());
+            let _ = tx.send(if ask { w.stop() } else { w.join() });
         });
         rx.recv_timeout(std::time::Duration::from_secs(10))
             .expect("the control thread did not end")
@@ -1756,16 +1762,16 @@ mod tests {
         v
     }
 
-    /// The latch's stop ends the thread without a `Stop` in the queue (the
-    /// drop path must never join a thread it could not tell to stop).
+    /// The worker's stop request ends the thread with its command queue
+    /// full (the drop path must never join a thread it could not tell to
+    /// stop).
     #[test]
-    fn a_latched_stop_ends_the_thread_without_room_in_the_queue() {
-        let (bus, _listen, mut cmd_p, _ev, live, h) = thread_on_bus("latch-stop");
+    fn a_stop_request_ends_the_thread_without_room_in_the_queue() {
+        let (bus, _listen, mut cmd_p, _ev, _live, h) = thread_on_bus("stop-full");
         // Fill what the thread does not drain between two ticks at least
-        // once; whether or not it is full, no Stop is queued.
+        // once; whether or not it is full, the stop needs no room.
         while cmd_p.push(CtlCommand::StopHeartbeat).is_ok() {}
-        live.latch.request_stop();
-        join_within(h);
+        end_within(h, true);
         let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
     }
 
@@ -1790,8 +1796,7 @@ mod tests {
                 seen.push(a.reason);
             }
         }
-        live.latch.request_stop();
-        join_within(h);
+        end_within(h, true);
         let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
         assert!(seen.contains(&WireReason::Operator), "{seen:?}");
     }
@@ -1810,7 +1815,7 @@ mod tests {
             std::thread::yield_now();
         }
         drop(cmd_p);
-        join_within(h);
+        end_within(h, false);
         let mut events = Vec::new();
         while let Ok(e) = ev_c.pop() {
             events.push(e);
@@ -1863,8 +1868,7 @@ mod tests {
             .unwrap();
         live.lost_elsewhere.store(3, Ordering::Relaxed);
         let armed = events(&mut ev_c, 50);
-        cmd_p.push(CtlCommand::Stop).unwrap();
-        let _ = h.join();
+        let _ = h.stop();
         let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
         assert!(
             armed.iter().any(|e| matches!(

@@ -7,8 +7,7 @@ use std::path::PathBuf;
 /// A variant that wraps another error shows the cause in its text and does
 /// not return it as `source()` as well: a chain printer (anyhow's `{:#}`)
 /// would print it twice, and the runner logs these errors with `{}` into the
-/// record's events, where the cause must not go missing. (`Thread` is the
-/// exception: its cause is its `source` only.)
+/// record's events, where the cause must not go missing.
 #[derive(Debug, thiserror::Error)]
 pub enum HostError {
     /// A configuration that does not validate (or does not fit this
@@ -37,11 +36,9 @@ pub enum HostError {
     },
     #[error("{path}: {why}")]
     Learned { path: PathBuf, why: String },
-    #[error("starting the {what} thread")]
-    Thread {
-        what: &'static str,
-        source: std::io::Error,
-    },
+    /// An engine's thread did not start, or panicked.
+    #[error("{0}")]
+    Worker(sled_worker::WorkerError),
     /// The rig did not do what the sequence needs (no node answered, the
     /// upload failed, ...): said in one sentence.
     #[error("{0}")]
@@ -70,6 +67,7 @@ wraps!(
     Record(sled_record::RecordError),
     Analysis(sled_analysis::AnalysisError),
     Ilc(crate::ilc::IlcError),
+    Worker(sled_worker::WorkerError),
 );
 
 impl HostError {
@@ -123,12 +121,15 @@ mod tests {
         let text = chain_text(&e);
         assert_eq!(text.matches("No space left on device").count(), 1, "{text}");
 
-        let e = HostError::Thread {
-            what: "control",
-            source: std::io::Error::from_raw_os_error(11),
-        };
+        let e = HostError::from(sled_worker::WorkerError::Start {
+            name: "sled-control",
+            cause: std::io::Error::from_raw_os_error(11),
+        });
         let text = chain_text(&e);
         assert_eq!(text.matches("temporarily unavailable").count(), 1, "{text}");
-        assert!(text.starts_with("starting the control thread: "), "{text}");
+        assert!(
+            text.starts_with("starting the sled-control thread: "),
+            "{text}"
+        );
     }
 }

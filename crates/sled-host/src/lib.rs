@@ -6,14 +6,14 @@
 //!
 //! - Pure pieces: [`state`], [`control`], [`ilc`], [`preshot`], [`limits`],
 //!   [`watchdog`], [`timer_check`] (the pure control core, crate
-//!   `sled-control`, re-exported here under the same names), [`scenario`],
+//!   `sled-control`, re-exported here under the same names),
 //!   [`channels`].
 //! - The control loop: [`ctl`] (a step engine, and the thread around it),
 //!   with [`rt`] for what the OS grants and the absolute-deadline timer.
 //! - The threads it talks to through bounded lock-free queues ([`msg`]):
 //!   the receive thread ([`rx`]) and the lockstep simulator ([`lockstep`]).
 
-pub use sled_control::{control, ilc, limits, preshot, state, timer_check, watchdog};
+pub use sled_control::{abort, control, ilc, limits, preshot, state, timer_check, watchdog};
 
 /// The post-shot pulse verdict: `sled_analysis::shot_acceptance`, the one
 /// evaluator the report calls too.
@@ -32,7 +32,6 @@ pub mod room;
 pub mod rt;
 pub mod runner;
 pub mod rx;
-pub mod scenario;
 pub mod signal;
 pub mod tune;
 

@@ -10,12 +10,14 @@
 //! control thread drops the input (and the run says so) rather than wait.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use serde::Serialize;
 use sled_model::{DesignVariables, FloorInput, Peak, Stream};
 use sled_record::{Level, Producer, SignalGroup};
+
+use sled_worker::{Worker, WorkerError};
 
 use crate::msg::{Live, SimInput};
 
@@ -167,34 +169,32 @@ impl Lockstep {
     }
 }
 
-/// Starts the thread; it ends when `stop` is set and the queue is empty.
+/// Starts the simulator's worker; it ends when asked to stop (or its
+/// producer is gone) and its queue is empty.
 /// Inputs past `t_end_s` are skipped.
 pub fn spawn(
     stream: Stream,
     mut input: rtrb::Consumer<SimInput>,
     record: Option<SimRecord>,
     t_end_s: f64,
-    stop: Arc<AtomicBool>,
     live: Arc<Live>,
-) -> std::io::Result<std::thread::JoinHandle<LockstepSummary>> {
-    std::thread::Builder::new()
-        .name("sled-lockstep".into())
-        .spawn(move || {
-            let mut sim = Lockstep::new(stream, record, t_end_s, live);
-            loop {
-                if sim.drain(&mut input) == 0 {
-                    // The stop is looked at only on an empty queue: every
-                    // input handed over before it is simulated.
-                    // A producer that is gone (the runner failed to start
-                    // the control thread) hands nothing more either.
-                    if (stop.load(Ordering::Acquire) || input.is_abandoned()) && input.is_empty() {
-                        break;
-                    }
-                    std::thread::sleep(Duration::from_millis(1));
+) -> Result<Worker<LockstepSummary>, WorkerError> {
+    Worker::spawn("sled-lockstep", move |stop| {
+        let mut sim = Lockstep::new(stream, record, t_end_s, live);
+        loop {
+            if sim.drain(&mut input) == 0 {
+                // The stop is looked at only on an empty queue: every
+                // input handed over before it is simulated. A producer
+                // that is gone (the control thread ended) hands nothing
+                // more either.
+                if (stop.requested() || input.is_abandoned()) && input.is_empty() {
+                    break;
                 }
+                std::thread::sleep(Duration::from_millis(1));
             }
-            sim.finish()
-        })
+        }
+        sim.finish()
+    })
 }
 
 fn peaks_of<'a>(peaks: impl Iterator<Item = &'a Peak>) -> Vec<(String, String, f64, f64)> {

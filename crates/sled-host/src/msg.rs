@@ -13,8 +13,6 @@ use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU8, AtomicU64, Ordering};
 
 use sled_protocol::msg::{AbortReason as WireReason, DaqState, HostState, RejectReason, SledState};
 
-use crate::limits::Violation;
-
 /// Most inputs a DAQ sample set carries (the seat node's 6).
 pub const MAX_INPUTS: usize = 6;
 
@@ -106,52 +104,9 @@ impl SledStatusLite {
     }
 }
 
-/// Names of the sled's latched fault bits, in [`SledStatusLite::faults`] order.
-pub const SLED_FAULT_NAMES: [&str; 10] = [
-    "Watchdog",
-    "OverTravel",
-    "OverSpeed",
-    "SetpointDeviation",
-    "SetpointLost",
-    "Profile",
-    "Actuator",
-    "Brake",
-    "BusError",
-    "Internal",
-];
-
-/// The sled's fault bits as words (`OverTravel, Brake`).
-pub fn sled_fault_text(bits: u16) -> String {
-    let names: Vec<&str> = SLED_FAULT_NAMES
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| bits & (1 << i) != 0)
-        .map(|(_, n)| *n)
-        .collect();
-    if names.is_empty() {
-        "none".into()
-    } else {
-        names.join(", ")
-    }
-}
-
-/// Names of a DAQ node's fault bits.
-pub const DAQ_FAULT_NAMES: [&str; 4] = ["Adc", "Overrun", "Config", "SyncLost"];
-
-/// A DAQ node's fault bits as words.
-pub fn daq_fault_text(bits: u8) -> String {
-    let names: Vec<&str> = DAQ_FAULT_NAMES
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| bits & (1 << i) != 0)
-        .map(|(_, n)| *n)
-        .collect();
-    if names.is_empty() {
-        "none".into()
-    } else {
-        names.join(", ")
-    }
-}
+pub use crate::abort::{
+    CtlAbort, DAQ_FAULT_NAMES, SLED_FAULT_NAMES, daq_fault_text, sled_fault_text,
+};
 
 /// From the supervisor to the control thread.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -171,62 +126,6 @@ pub enum CtlCommand {
     Abort { reason: WireReason },
     /// Stop sending the host heartbeat (so the sled's own watchdog acts).
     StopHeartbeat,
-    /// End the thread.
-    Stop,
-}
-
-/// Why the control thread aborted on its own.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum CtlAbort {
-    /// A limit of the monitor (channel indices into the channel map's DAQ channels).
-    Limit(Violation),
-    /// The watchdog lost node `node` (watchdog index: 0 sled, then the DAQ nodes).
-    NodeLost { node: usize, silent_ns: u64 },
-    /// A DAQ heartbeat reported input `input` of node `node` at its range.
-    SaturatedInput { node: usize, input: usize },
-    /// A node reported a fault during the shot.
-    DaqFault { node: usize, faults: u8 },
-    /// A DAQ node's heartbeat says it no longer streams (it rebooted or was
-    /// reset mid-shot).
-    DaqStopped { node: usize, state: DaqState },
-    /// The loop overran its deadline this many times in a row.
-    OverrunStreak { count: u32 },
-    /// A recorder queue dropped data.
-    RecorderOverflow { lost: u64 },
-    /// The sled went Safe or Fault on its own during the shot.
-    SledWentSafe { reason: WireReason, faults: u16 },
-    /// The sled did not start firing after `HOST_Fire`.
-    FireNotTaken,
-    /// The shot did not come to rest in time after the profile ended.
-    NoRest,
-    /// The supervisor's command queue was abandoned (the supervisor is gone)
-    /// while a shot was armed or flying.
-    SupervisorGone,
-}
-
-impl CtlAbort {
-    /// The reason on the wire (`HOST_Abort.Reason`).
-    pub fn wire(&self) -> WireReason {
-        match self {
-            CtlAbort::Limit(v) => match v {
-                Violation::OverTravel { .. } => WireReason::OverTravel,
-                Violation::OverSpeed { .. } => WireReason::OverSpeed,
-                Violation::AccelOffCommand { .. } => WireReason::AccelDeviation,
-                Violation::ChannelSaturated { .. } => WireReason::ChannelSaturated,
-                Violation::ChannelStuck { .. } => WireReason::NodeFault,
-            },
-            CtlAbort::NodeLost { .. } => WireReason::HeartbeatLost,
-            CtlAbort::SaturatedInput { .. } => WireReason::ChannelSaturated,
-            CtlAbort::DaqFault { .. } => WireReason::NodeFault,
-            CtlAbort::DaqStopped { .. } => WireReason::NodeFault,
-            CtlAbort::OverrunStreak { .. } => WireReason::ControlOverrun,
-            CtlAbort::RecorderOverflow { .. } => WireReason::RecorderOverflow,
-            CtlAbort::SledWentSafe { .. } => WireReason::NodeFault,
-            CtlAbort::FireNotTaken => WireReason::Internal,
-            CtlAbort::NoRest => WireReason::Internal,
-            CtlAbort::SupervisorGone => WireReason::Internal,
-        }
-    }
 }
 
 /// From the control thread to the supervisor.
@@ -287,23 +186,21 @@ pub struct Live {
     pub max_lateness_ns: AtomicU64,
 }
 
-/// Must-deliver requests from the supervisor to the control thread: an
-/// abort and a stop never wait for room in a queue, so a supervisor whose
-/// queue is full (a stalled control thread) can still abort, and a join
-/// never waits on a `Stop` that was not delivered. Set by the supervisor,
-/// taken by the control thread at the start of every tick.
+/// The must-deliver request from the supervisor to the control thread: an
+/// abort never waits for room in a queue, so a supervisor whose queue is
+/// full (a stalled control thread) can still abort. Set by the supervisor,
+/// taken by the control thread at the start of every tick. (The thread's
+/// stop is its worker's, `sled_worker::Stop`, a flag as well.)
 #[derive(Debug)]
 pub struct Latch {
     /// `WireReason` raw value of a requested abort, or [`Latch::NONE`].
     abort: AtomicU8,
-    stop: AtomicBool,
 }
 
 impl Default for Latch {
     fn default() -> Self {
         Latch {
             abort: AtomicU8::new(Latch::NONE),
-            stop: AtomicBool::new(false),
         }
     }
 }
@@ -328,15 +225,6 @@ impl Latch {
         let raw = self.abort.swap(Latch::NONE, Ordering::AcqRel);
         (raw != Latch::NONE)
             .then(|| WireReason::from_raw(i64::from(raw)).unwrap_or(WireReason::Internal))
-    }
-
-    /// Asks the control thread to end after this tick.
-    pub fn request_stop(&self) {
-        self.stop.store(true, Ordering::Release);
-    }
-
-    pub fn stop_requested(&self) -> bool {
-        self.stop.load(Ordering::Acquire)
     }
 }
 

@@ -56,6 +56,7 @@ use sled_protocol::seq::SeqTracker;
 use sled_protocol::timesync::{NodeClock, SyncLog};
 use sled_protocol::{Decoder, Message};
 use sled_record::{CanBus, CanFrame, FrameFlags, Producer, SignalGroup};
+use sled_worker::{Worker, WorkerError};
 
 use crate::channels::{ChannelMap, DaqKind};
 use crate::gaps::{Block, GapCounter};
@@ -78,7 +79,6 @@ pub enum RxCommand {
     RecordDaq(Vec<Option<SignalGroup>>),
     /// Time zero of the shot (peaks are taken from here on).
     SetT0(u64),
-    Stop,
 }
 
 /// A DAQ heartbeat, as the supervisor sees it.
@@ -216,24 +216,22 @@ pub fn spawn(
     map: ChannelMap,
     io: RxIo,
     fifo_priority: Option<i32>,
-) -> std::io::Result<std::thread::JoinHandle<RxSummary>> {
-    std::thread::Builder::new()
-        .name("sled-can-rx".into())
-        .spawn(move || {
-            let grant = crate::rt::apply(&crate::rt::RtRequest {
-                fifo_priority,
-                lock_memory: false,
-                cpu: None,
-            });
-            let mut rx = Rx::new(map, io);
-            while rx.poll(Duration::from_millis(2)) {}
-            let mut sum = rx.finish();
-            sum.realtime = grant.fifo.map(|g| match g {
-                Ok(w) => format!("SCHED_FIFO granted ({w})"),
-                Err(w) => format!("SCHED_FIFO refused ({w})"),
-            });
-            sum
-        })
+) -> Result<Worker<RxSummary>, WorkerError> {
+    Worker::spawn("sled-can-rx", move |stop| {
+        let grant = crate::rt::apply(&crate::rt::RtRequest {
+            fifo_priority,
+            lock_memory: false,
+            cpu: None,
+        });
+        let mut rx = Rx::new(map, io);
+        while !stop.requested() && rx.poll(Duration::from_millis(2)) {}
+        let mut sum = rx.finish();
+        sum.realtime = grant.fifo.map(|g| match g {
+            Ok(w) => format!("SCHED_FIFO granted ({w})"),
+            Err(w) => format!("SCHED_FIFO refused ({w})"),
+        });
+        sum
+    })
 }
 
 /// Host-sent identifiers (marked TX in the record).
@@ -337,11 +335,11 @@ impl Rx {
         }
     }
 
-    /// Takes the supervisor's commands; false when it said Stop or is gone.
+    /// Takes the supervisor's commands; false when it is gone.
     fn commands(&mut self) -> bool {
         loop {
             match self.io.commands.try_recv() {
-                Ok(RxCommand::Stop) | Err(mpsc::TryRecvError::Disconnected) => return false,
+                Err(mpsc::TryRecvError::Disconnected) => return false,
                 Ok(cmd) => self.command(cmd),
                 Err(mpsc::TryRecvError::Empty) => return true,
             }
@@ -410,7 +408,6 @@ impl Rx {
                 self.t0_ns = Some(t);
                 self.io.live.reset_peaks();
             }
-            RxCommand::Stop => {}
         }
     }
 

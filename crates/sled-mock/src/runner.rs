@@ -24,9 +24,9 @@
 //! # let _ = (stats, rig); Ok(()) }
 //! ```
 
+use sled_worker::Worker;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
 use std::time::Duration;
 
 use sled_can::clock::{Clock, Timestamp};
@@ -270,45 +270,27 @@ pub fn stop_on_signals() -> &'static AtomicBool {
 /// and waits for the thread.
 #[derive(Debug)]
 pub struct RunningRig {
-    flag: Arc<AtomicBool>,
-    thread: Option<JoinHandle<Result<(RunStats, Rig), Error>>>,
+    worker: Worker<Result<(RunStats, Rig), Error>>,
 }
 
 impl RunningRig {
     /// Asks the rig to stop without waiting (it takes the sled safe first).
     pub fn request_stop(&self) {
-        self.flag.store(true, Ordering::Relaxed);
+        self.worker.request_stop();
     }
 
     /// The thread has ended (stopped, or a bus error).
     pub fn is_finished(&self) -> bool {
-        self.thread.as_ref().is_none_or(JoinHandle::is_finished)
+        self.worker.is_finished()
     }
 
     /// Stops the rig and waits for it: the sled is safe and at rest (or
     /// [`STOP_TIMEOUT`] has passed). Returns how the loop went and the rig
     /// as it ended (its sled, plant, DAQ nodes and counters).
-    pub fn stop(mut self) -> Result<(RunStats, Rig), Error> {
-        self.request_stop();
-        self.join_thread()
-    }
-
-    fn join_thread(&mut self) -> Result<(RunStats, Rig), Error> {
-        match self.thread.take() {
-            Some(t) => t
-                .join()
-                .map_err(|_| Error::Thread("the mock rig's thread panicked".into()))?,
-            None => Err(Error::Thread("the mock rig was already stopped".into())),
-        }
-    }
-}
-
-impl Drop for RunningRig {
-    fn drop(&mut self) {
-        if self.thread.is_some() {
-            self.request_stop();
-            let _ = self.join_thread();
-        }
+    pub fn stop(self) -> Result<(RunStats, Rig), Error> {
+        self.worker
+            .stop()
+            .map_err(|e| Error::Thread(e.to_string()))?
     }
 }
 
@@ -323,26 +305,19 @@ pub fn spawn(
     mut on_event: impl FnMut(&RigEvent) + Send + 'static,
 ) -> Result<RunningRig, Error> {
     let mut rig = Rig::new(cfg, clock.now())?;
-    let flag = Arc::new(AtomicBool::new(false));
-    let stop = Arc::clone(&flag);
-    let thread = std::thread::Builder::new()
-        .name("mock-rig".into())
-        .spawn(move || {
-            let stats = run(
-                &mut rig,
-                bus.as_ref(),
-                clock.as_ref(),
-                StopWhen {
-                    flag: &stop,
-                    at: None,
-                },
-                &mut on_event,
-            )?;
-            Ok((stats, rig))
-        })
-        .map_err(|e| Error::Thread(format!("starting the mock rig's thread: {e}")))?;
-    Ok(RunningRig {
-        flag,
-        thread: Some(thread),
+    let worker = Worker::spawn("mock-rig", move |stop| {
+        let stats = run(
+            &mut rig,
+            bus.as_ref(),
+            clock.as_ref(),
+            StopWhen {
+                flag: stop.flag(),
+                at: None,
+            },
+            &mut on_event,
+        )?;
+        Ok((stats, rig))
     })
+    .map_err(|e| Error::Thread(e.to_string()))?;
+    Ok(RunningRig { worker })
 }

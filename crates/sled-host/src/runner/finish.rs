@@ -8,19 +8,26 @@ impl Shot<'_> {
     pub(super) fn finish(mut self, end: SeqEnd, obs: &mut dyn Observer) -> Result<ShotResult> {
         // Record a little more (the sled at rest), then stop the streams.
         let post = (self.opts.post_shot_s * 1e9) as u64;
-        self.wait_for(post, obs, |_| false);
+        self.run_for(post, obs);
         for d in &self.plan.channels.daq {
-            let _ = self.send(&HostStateRequest {
+            let m = HostStateRequest {
                 target: d.kind.target(),
                 request: StateRequestKind::Idle,
-            });
+            };
+            self.send_or_say("a DAQ node's stop request", &m, obs);
         }
         self.pump(obs);
         obs.post_start(5);
         obs.post_step(0, "stopping the threads");
-        let (ctl_report, rx_sum, sim_sum) = self.engines.stop(&self.live, &self.rx_cmd);
+        let Stopped {
+            ctl: ctl_report,
+            rx: rx_sum,
+            sim: sim_sum,
+            failures,
+        } = self.engines.stop();
+        self.notes.extend(failures);
 
-        let (outcome, safe_confirmation) = match (&end, self.machine.state()) {
+        let (outcome, safe_confirmation) = match (&end, self.sup.machine().state()) {
             (_, State::Aborted {
                 reason, confirmation, ..
             }) => (
@@ -44,7 +51,7 @@ impl Shot<'_> {
         };
 
         obs.post_step(1, "judging the measured pulse");
-        let fired = self.fired_at.is_some();
+        let fired = self.sup.fired_at().is_some();
         let gaps = crate::gaps::gaps_meta(
             &self.plan.channels,
             &rx_sum.gaps,
@@ -127,7 +134,7 @@ impl Shot<'_> {
             allocations_on_control_thread: ctl_report
                 .as_ref()
                 .and_then(|r| r.allocations_after_start),
-            preshot: std::mem::take(&mut self.preshot),
+            preshot: self.sup.take_preshot(),
             missing_samples: Some(gaps),
             warnings: self
                 .plan

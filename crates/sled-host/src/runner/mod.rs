@@ -35,13 +35,14 @@
 //! arm, `finish` the post-shot work, `meta` what the record says besides the
 //! data, `types` the options, the observer and the result.
 
-mod checks;
 mod finish;
 mod meta;
+mod supervisor;
 mod types;
 
 use meta::*;
 pub use meta::{node_channels, record_id, sled_signals};
+use supervisor::{Command, DaqSet, Input, SeqEnd, Supervisor, TimerRule};
 pub use types::*;
 
 use std::collections::BTreeMap;
@@ -56,15 +57,13 @@ use sled_can::clock::{Clock, MonotonicClock};
 use sled_can::{OpenOptions, Transport};
 use sled_protocol::CanMessage;
 use sled_protocol::msg::{
-    AbortReason as WireReason, DaqState, HostArm, HostFire, HostProfileBegin, HostReset, HostState,
-    HostStateRequest, NodeTarget, ProfileState, RejectReason, ResetScope, SledProfileStatus,
-    SledState, SledStatus, StateRequestKind,
+    AbortReason as WireReason, HostState, HostStateRequest, StateRequestKind,
 };
-use sled_protocol::secoc::RigKey;
 use sled_record::{
     Backpressure, Level, Outcome as RecordOutcome, Peak, Producer, RecordSpec, RecordSummary,
     Recorder, Signal, SignalKind, shot,
 };
+use sled_worker::{Worker, WorkerError};
 
 use crate::acceptance::{self, Verdict};
 use crate::channels::ChannelMap;
@@ -74,17 +73,12 @@ use crate::ctl::{
 };
 use crate::error::{HostError, Result};
 use crate::lockstep::{self, Lockstep, LockstepSummary, SimRecord, design_signals};
-use crate::msg::{
-    CtlAbort, CtlCommand, CtlEvent, Live, MAX_INPUTS, daq_fault_text, sled_fault_text,
-};
+use crate::msg::{CtlCommand, CtlEvent, Live, MAX_INPUTS};
 use crate::plan::Plan;
-use crate::preshot::{self, ChannelSpec, ChannelZero};
+use crate::preshot::ChannelZero;
 use crate::rt::{LoopSummary, RtRequest};
-use crate::rx::{self, DaqBeat, Rx, RxCommand, RxIo, RxRecord, RxReport, RxSummary};
-use crate::state::{
-    AbortReason, Action, ArmBlocker, Event, Machine, Nanos, SafeConfirmation, State, StateKind,
-    TestToken, Timing,
-};
+use crate::rx::{self, Rx, RxCommand, RxIo, RxRecord, RxReport, RxSummary};
+use crate::state::{Machine, SafeConfirmation, State, Timing};
 use crate::timer_check;
 
 use sled_units::STANDARD_GRAVITY_MPS2 as G;
@@ -126,14 +120,9 @@ fn run_shot_on(
     shot.finish(end, obs)
 }
 
-/// How the sequence ended before the post-shot work.
-enum SeqEnd {
-    /// The machine reached a final state (Safe, or Aborted confirmed or not).
-    Final,
-    /// The sequence stopped before arming, or could not go on: the reason.
-    Stopped(String),
-}
-
+/// The supervisor's driver: the shot's I/O (its bus member, the engines'
+/// queues, the recorder, the operator) around the [`Supervisor`] step
+/// engine, on the shot's one clock.
 struct Shot<'p> {
     plan: &'p Plan,
     opts: &'p RunOptions,
@@ -149,25 +138,16 @@ struct Shot<'p> {
     engines: Engines<'p>,
     /// The one clock of the shot: the OS's, or the co-simulation's.
     clock: Arc<dyn Clock>,
-    machine: Machine,
-    base_sent: Option<HostState>,
+    /// The sequence and the state machine, as a step engine.
+    sup: Supervisor<'p>,
+    /// Failures of commands the sequence depends on, for its next step.
+    failed: Vec<String>,
+    /// The DAQ groups of the record, once the pre-shot window opened them.
+    daq_groups: Vec<Option<sled_record::SignalGroup>>,
     t0_ns: u64,
-    status: Option<(u64, SledStatus)>,
-    profile_status: Option<SledProfileStatus>,
-    daq_beats: Vec<Option<(u64, DaqBeat)>>,
-    collected: Vec<(usize, u64, [f64; MAX_INPUTS])>,
-    daq_recording: bool,
-    locked: Vec<bool>,
-    last_reject: Option<RejectReason>,
-    reject_events: u64,
     last_live: u64,
-    operator_abort_seen: bool,
+    /// Warnings and errors said during the shot, for the summary.
     notes: Vec<String>,
-    preshot: Vec<ChannelZero>,
-    fired_at: Option<u64>,
-    ended_by: Option<AbortReason>,
-    /// The rig key HOST_Arm and HOST_Fire are signed with.
-    key: RigKey,
 }
 
 /// How often [`Shot::command`] tries a full queue, 0.5 ms apart.
@@ -175,48 +155,60 @@ const COMMAND_TRIES: u32 = 200;
 
 /// Where the receive, control and lockstep engines run.
 enum Engines<'p> {
-    /// Each on a thread of its own, in real time.
+    /// Each a worker of its own, in real time.
     Threads {
-        ctl: Option<std::thread::JoinHandle<CtlReport>>,
-        rx: Option<std::thread::JoinHandle<RxSummary>>,
-        sim: Option<std::thread::JoinHandle<LockstepSummary>>,
-        sim_stop: Arc<AtomicBool>,
+        ctl: Option<Worker<CtlReport>>,
+        rx: Option<Worker<RxSummary>>,
+        sim: Option<Worker<LockstepSummary>>,
     },
     /// Stepped by the supervisor on a co-simulation's clock.
     CoSim(Box<HostWorld<'p>>),
 }
 
+/// What the engines reported when they stopped, and the worker that did
+/// not stop cleanly (a panic), said once.
+struct Stopped {
+    ctl: Option<CtlReport>,
+    rx: RxSummary,
+    sim: LockstepSummary,
+    failures: Vec<String>,
+}
+
 impl Engines<'_> {
-    /// Stops the engines and returns their reports. The control loop is
-    /// stopped through the latch, which needs no room in a queue, so no
-    /// join waits on a Stop that was not delivered; the receive thread's
-    /// channel is unbounded (and a gone thread makes the send fail and the
-    /// join return at once).
-    fn stop(
-        &mut self,
-        live: &Live,
-        rx_cmd: &mpsc::Sender<RxCommand>,
-    ) -> (Option<CtlReport>, RxSummary, LockstepSummary) {
-        live.latch.request_stop();
+    /// Stops the engines, the control loop first: the simulator is asked
+    /// to stop only once the last input it will be handed is in its
+    /// queue. Each stop is a flag its worker sees at its next look, so no
+    /// stop waits on a request that was not delivered.
+    fn stop(&mut self) -> Stopped {
         match self {
-            Engines::Threads {
-                ctl,
-                rx,
-                sim,
-                sim_stop,
-            } => {
-                // The control loop first: the simulator is told to stop only
-                // once the last input it will be handed is in its queue.
-                let ctl_report = ctl.take().and_then(|h| h.join().ok());
-                sim_stop.store(true, Ordering::Release);
-                let _ = rx_cmd.send(RxCommand::Stop);
-                let rx_sum = rx.take().and_then(|h| h.join().ok()).unwrap_or_default();
-                let sim_sum = sim.take().and_then(|h| h.join().ok()).unwrap_or_default();
-                (ctl_report, rx_sum, sim_sum)
+            Engines::Threads { ctl, rx, sim } => {
+                let mut failures = Vec::new();
+                let ctl_report = ctl.take().and_then(|w| said(w.stop(), &mut failures));
+                let sim_sum = sim.take().and_then(|w| said(w.stop(), &mut failures));
+                let rx_sum = rx.take().and_then(|w| said(w.stop(), &mut failures));
+                Stopped {
+                    ctl: ctl_report,
+                    rx: rx_sum.unwrap_or_default(),
+                    sim: sim_sum.unwrap_or_default(),
+                    failures,
+                }
             }
-            Engines::CoSim(world) => world.finish(),
+            Engines::CoSim(world) => {
+                let (ctl, rx, sim) = world.finish();
+                Stopped {
+                    ctl,
+                    rx,
+                    sim,
+                    failures: Vec::new(),
+                }
+            }
         }
     }
+}
+
+/// A worker's result, or its failure said into `failures`.
+fn said<T>(r: Result<T, WorkerError>, failures: &mut Vec<String>) -> Option<T> {
+    r.map_err(|e| failures.push(e.to_string())).ok()
 }
 
 impl<'p> Shot<'p> {
@@ -235,6 +227,7 @@ impl<'p> Shot<'p> {
                 .clone()
                 .unwrap_or_else(|| rig.can.interface.clone())
         };
+        let virtual_time = world.is_some();
         let clock: Arc<dyn Clock> = match &world {
             Some(w) => w.clock(),
             None => Arc::new(MonotonicClock),
@@ -409,24 +402,14 @@ impl<'p> Shot<'p> {
                     plan.channels.clone(),
                     rx_io,
                     opts.rt.fifo_priority.map(|p| (p - 10).max(1)),
-                )
-                .map_err(|source| HostError::Thread {
-                    what: "receive",
-                    source,
-                })?;
-                let sim_stop = Arc::new(AtomicBool::new(false));
+                )?;
                 let sim = lockstep::spawn(
                     plan.stream(),
                     sim_c,
                     Some(sim_record),
                     plan.sim_end_s(),
-                    sim_stop.clone(),
                     live.clone(),
-                )
-                .map_err(|source| HostError::Thread {
-                    what: "lockstep simulator",
-                    source,
-                })?;
+                )?;
                 let ctl = ctl::spawn(
                     controller,
                     ctl_io,
@@ -434,16 +417,11 @@ impl<'p> Shot<'p> {
                         rt: opts.rt,
                         start_ns,
                     },
-                )
-                .map_err(|source| HostError::Thread {
-                    what: "control",
-                    source,
-                })?;
+                )?;
                 Engines::Threads {
                     ctl: Some(ctl),
                     rx: Some(rx),
                     sim: Some(sim),
-                    sim_stop,
                 }
             }
         };
@@ -456,7 +434,19 @@ impl<'p> Shot<'p> {
             safe_confirm_timeout: 500 * MS,
             sled_watchdog_timeout: (sled_timeout * 1e9) as u64 + 250 * MS,
         });
-        let n_daq = plan.channels.daq.len();
+        let control = &rig.control;
+        let timer_rule = if virtual_time {
+            TimerRule::Virtual
+        } else {
+            TimerRule::Judge {
+                tolerance: timer_check::Tolerance {
+                    late_tick_s: control.late_tick_s,
+                    max_late_fraction: control.max_late_fraction,
+                },
+                enforce: !sled_can::is_virtual(&iface),
+            }
+        };
+        let sup = Supervisor::new(plan, opts, machine, key, timer_rule, t0_ns);
         Ok(Shot {
             plan,
             opts,
@@ -471,24 +461,12 @@ impl<'p> Shot<'p> {
             live,
             engines,
             clock,
-            machine,
-            base_sent: None,
+            sup,
+            failed: Vec::new(),
+            daq_groups: Vec::new(),
             t0_ns,
-            status: None,
-            profile_status: None,
-            daq_beats: vec![None; n_daq],
-            collected: Vec::new(),
-            daq_recording: false,
-            locked: vec![false; 1 + n_daq],
-            last_reject: None,
-            reject_events: 0,
             last_live: 0,
-            operator_abort_seen: false,
             notes: Vec::new(),
-            preshot: Vec::new(),
-            fired_at: None,
-            ended_by: None,
-            key,
         })
     }
 
@@ -506,202 +484,14 @@ impl<'p> Shot<'p> {
         }
     }
 
-    /// Whether the shot runs on a co-simulation's clock.
-    fn virtual_time(&self) -> bool {
-        matches!(self.engines, Engines::CoSim(_))
-    }
-
-    fn event(&mut self, level: Level, text: &str, obs: &mut dyn Observer) {
+    /// An event at `at_ns`: into the record, to the operator, and (a
+    /// warning or worse) into the summary.
+    fn event(&mut self, at_ns: u64, level: Level, text: &str, obs: &mut dyn Observer) {
         tracing::debug!(?level, text, "shot event");
-        let _ = self.sup_prod.push_event(self.now_ns(), level, "host", text);
+        let _ = self.sup_prod.push_event(at_ns, level, "host", text);
         obs.note(level, text);
         if level >= Level::Warning {
             self.notes.push(text.to_string());
-        }
-    }
-
-    fn node_name(&self, watch_index: usize) -> String {
-        if watch_index == 0 {
-            "sled".into()
-        } else {
-            self.plan
-                .channels
-                .daq
-                .get(watch_index - 1)
-                .map_or_else(|| format!("node #{watch_index}"), |d| d.name.clone())
-        }
-    }
-
-    /// Hands `c` to the control thread. An abort goes through the latch,
-    /// which needs no room; other commands wait a bounded time for room in
-    /// the queue (64 commands, drained every period). A control thread that
-    /// takes nothing for that long is stalled or gone: the shot is aborted
-    /// through the latch and the failure is said, once, by the caller.
-    fn command(&mut self, c: CtlCommand) -> Result<()> {
-        if let CtlCommand::Abort { reason } = c {
-            self.live.latch.request_abort(reason);
-            return Ok(());
-        }
-        if c == CtlCommand::Stop {
-            self.live.latch.request_stop();
-            return Ok(());
-        }
-        let mut c = c;
-        for _ in 0..COMMAND_TRIES {
-            match self.ctl_cmd.push(c) {
-                Ok(()) => return Ok(()),
-                Err(rtrb::PushError::Full(back)) => {
-                    c = back;
-                    self.pause(Duration::from_micros(500));
-                }
-            }
-        }
-        self.live.latch.request_abort(WireReason::Internal);
-        Err(HostError::Rig(format!(
-            "the control thread took no command for {} ms ({c:?} not delivered): the sled is commanded safe",
-            COMMAND_TRIES / 2
-        )))
-    }
-
-    /// [`Shot::command`] from a place that cannot return the error: it is
-    /// said as an error event (and kept for the summary).
-    fn command_or_say(&mut self, c: CtlCommand, obs: &mut dyn Observer) {
-        if let Err(e) = self.command(c) {
-            self.event(Level::Error, &e.to_string(), obs);
-        }
-    }
-
-    /// Sends a frame the sequence does not depend on at once (a disarm, a
-    /// reset after an abort); a failure is said, not dropped.
-    fn send_or_say(&mut self, what: &str, m: &impl CanMessage, obs: &mut dyn Observer) {
-        if let Err(e) = self.send(m) {
-            self.event(Level::Error, &format!("could not send {what}: {e}"), obs);
-        }
-    }
-
-    fn send(&mut self, m: &impl CanMessage) -> Result<()> {
-        let f = m.to_frame()?;
-        let mut last = None;
-        for _ in 0..50 {
-            match self.sup_tx.send(&f) {
-                Ok(()) => return Ok(()),
-                Err(e) if e.is_transient() => {
-                    last = Some(e);
-                    self.pause(Duration::from_millis(1));
-                }
-                Err(e) => return Err(e.into()),
-            }
-        }
-        Err(last.map_or_else(
-            || HostError::Rig("the bus refused a frame".into()),
-            HostError::from,
-        ))
-    }
-
-    /// Steps the machine and carries out its actions.
-    fn step(&mut self, now: Nanos, ev: Event, obs: &mut dyn Observer) -> crate::state::Step {
-        let step = self.machine.step(now, ev);
-        if let Some((from, to)) = step.transition {
-            tracing::info!(from = from.name(), to = to.name(), "state transition");
-            let _ = self.sup_prod.push_state(now, from.name(), to.name());
-            obs.step(&format!("state {from} → {to}"));
-        }
-        for a in step.actions.clone() {
-            match a {
-                Action::CommandSafe { reason } => {
-                    tracing::info!(%reason, "abort: commanding the sled safe");
-                    self.ended_by.get_or_insert(reason.clone());
-                    self.command_or_say(
-                        CtlCommand::Abort {
-                            reason: wire_reason(&reason),
-                        },
-                        obs,
-                    );
-                    let text = format!("abort: {reason}: commanding the sled safe");
-                    self.event(Level::Error, &text, obs);
-                }
-                Action::StopHeartbeat => {
-                    self.command_or_say(CtlCommand::StopHeartbeat, obs);
-                    self.event(
-                        Level::Error,
-                        "no safe confirmation from the sled: host heartbeat stopped so its own watchdog acts",
-                        obs,
-                    );
-                }
-                Action::SendDisarm => {
-                    // If it cannot go out the sled stays armed but cannot
-                    // fire: the host's heartbeat no longer says Armed, and
-                    // the arm window runs out.
-                    let m = HostStateRequest {
-                        target: NodeTarget::Sled,
-                        request: StateRequestKind::Idle,
-                    };
-                    self.send_or_say("the disarm request", &m, obs);
-                }
-                Action::SendReset => {
-                    let m = HostReset {
-                        scope: ResetScope::ClearFaults,
-                        counter: 0,
-                    };
-                    self.send_or_say("the reset", &m, obs);
-                }
-                // Arm and fire are sent by the sequence itself.
-                Action::SendArm { .. } | Action::SendFire { .. } => {}
-            }
-        }
-        let base = match self.machine.state().kind() {
-            StateKind::Disconnected => HostState::Disconnected,
-            StateKind::Idle => HostState::Idle,
-            StateKind::Armed => HostState::Armed,
-            StateKind::Firing => HostState::Firing,
-            StateKind::Braking => HostState::Braking,
-            StateKind::Safe => HostState::Safe,
-            StateKind::Aborted => HostState::Aborted,
-        };
-        if self.base_sent != Some(base) {
-            self.base_sent = Some(base);
-            self.command_or_say(CtlCommand::SetBaseState(base), obs);
-        }
-        step
-    }
-
-    /// Takes everything the threads reported and keeps the machine moving.
-    fn pump(&mut self, obs: &mut dyn Observer) {
-        let now = self.now_ns();
-        while let Ok(r) = self.rx_reports.try_recv() {
-            match r {
-                RxReport::Status { rx_ns, status } => self.status = Some((rx_ns, status)),
-                RxReport::Profile { status, .. } => self.profile_status = Some(status),
-                RxReport::DaqBeat { rx_ns, beat } => {
-                    if let Some(slot) = self.daq_beats.get_mut(beat.node) {
-                        *slot = Some((rx_ns, beat));
-                    }
-                }
-                RxReport::DaqSet { node, t_ns, values } => {
-                    if !self.daq_recording {
-                        self.collected.push((node, t_ns, values));
-                    }
-                }
-                RxReport::DaqRecording => self.daq_recording = true,
-                RxReport::ClockLocked { node } => {
-                    if let Some(l) = self.locked.get_mut(node) {
-                        *l = true;
-                    }
-                }
-            }
-        }
-        while let Ok(e) = self.ctl_events.pop() {
-            self.on_ctl_event(e, obs);
-        }
-        if self.opts.abort_flag.load(Ordering::Relaxed) && !self.operator_abort_seen {
-            self.operator_abort_seen = true;
-            self.event(Level::Error, "operator abort", obs);
-            self.step(now, Event::Abort(AbortReason::Operator), obs);
-        }
-        self.step(now, Event::Tick, obs);
-        if now >= self.last_live + 100 * MS {
-            self.last_live = now;
-            obs.live(&self.live_status(now));
         }
     }
 
@@ -728,378 +518,262 @@ impl<'p> Shot<'p> {
         }
     }
 
-    fn on_ctl_event(&mut self, e: CtlEvent, obs: &mut dyn Observer) {
-        let now = self.now_ns();
-        match e {
-            CtlEvent::NodesHealthy { at_ns } => {
-                self.step(at_ns, Event::NodesHealthy, obs);
-            }
-            CtlEvent::NodeLost {
-                at_ns,
-                node,
-                silent_ns,
-            } => {
-                let name = self.node_name(node);
-                let text = format!("node {name} silent for {:.0} ms", silent_ns as f64 * 1e-6);
-                self.event(Level::Warning, &text, obs);
-                self.step(at_ns, Event::NodeLost { node: name }, obs);
-            }
-            CtlEvent::Fired { t0_ns } => {
-                self.fired_at = Some(t0_ns);
-                if t0_ns != self.t0_ns {
-                    let text = format!(
-                        "HOST_Fire went out {:.3} ms after the planned t = 0",
-                        (t0_ns as f64 - self.t0_ns as f64) * 1e-6
-                    );
-                    self.event(Level::Warning, &text, obs);
+    /// Hands `c` to the control thread. An abort goes through the latch,
+    /// which needs no room; other commands wait a bounded time for room in
+    /// the queue (64 commands, drained every period). A control thread that
+    /// takes nothing for that long is stalled or gone: the shot is aborted
+    /// through the latch and the failure is said, once, by the caller.
+    fn command(&mut self, c: CtlCommand) -> Result<()> {
+        if let CtlCommand::Abort { reason } = c {
+            self.live.latch.request_abort(reason);
+            return Ok(());
+        }
+        let mut c = c;
+        for _ in 0..COMMAND_TRIES {
+            match self.ctl_cmd.push(c) {
+                Ok(()) => return Ok(()),
+                Err(rtrb::PushError::Full(back)) => {
+                    c = back;
+                    self.pause(Duration::from_micros(500));
                 }
-                obs.step("fired");
             }
-            CtlEvent::FireConfirmed { .. } => obs.step("the sled is firing"),
-            CtlEvent::PulseComplete { at_ns } => {
-                self.step(at_ns, Event::PulseComplete, obs);
-            }
-            CtlEvent::SledAtRest { at_ns } => {
-                self.step(at_ns, Event::SledAtRest, obs);
-            }
-            CtlEvent::SledSafe { at_ns, reason } => {
-                let text = format!("the sled confirms Safe (its reason: {reason})");
-                self.event(Level::Info, &text, obs);
-                self.step(at_ns, Event::SledSafe, obs);
-            }
-            CtlEvent::Aborted { at_ns, why } => {
-                let _ = at_ns;
-                let reason = self.abort_reason(why);
-                self.step(now, Event::Abort(reason), obs);
-            }
-            CtlEvent::SledRejected { reason, .. } => {
-                self.last_reject = Some(reason);
-                self.reject_events += 1;
-                let text = format!("the sled refused a command: {reason}");
-                self.event(Level::Warning, &text, obs);
-            }
-            CtlEvent::SendFailed { id, .. } => {
-                let text = format!("the control loop could not send frame 0x{id:03x}");
-                self.event(Level::Warning, &text, obs);
-            }
+        }
+        self.live.latch.request_abort(WireReason::Internal);
+        Err(HostError::Rig(format!(
+            "the control thread took no command for {} ms ({c:?} not delivered): the sled is commanded safe",
+            COMMAND_TRIES / 2
+        )))
+    }
+
+    /// Sends a frame the sequence does not depend on (the DAQ streams'
+    /// stop after the shot); a failure is said, not dropped.
+    fn send_or_say(&mut self, what: &str, m: &impl CanMessage, obs: &mut dyn Observer) {
+        let sent = m
+            .to_frame()
+            .map_err(HostError::from)
+            .and_then(|f| self.send_frame(&f));
+        if let Err(e) = sent {
+            let now = self.now_ns();
+            self.event(
+                now,
+                Level::Error,
+                &format!("could not send {what}: {e}"),
+                obs,
+            );
         }
     }
 
-    fn abort_reason(&self, why: CtlAbort) -> AbortReason {
-        match why {
-            CtlAbort::Limit(v) => v.reason(&self.plan.monitor_channels()),
-            CtlAbort::NodeLost { node, .. } => AbortReason::HeartbeatLost {
-                node: self.node_name(node),
-            },
-            CtlAbort::SaturatedInput { node, input } => {
-                let channel = self
-                    .plan
-                    .channels
-                    .daq
-                    .get(node)
-                    .and_then(|n| n.input_channel.get(input).copied().flatten())
-                    .map_or_else(
-                        || format!("input {input} of {}", self.node_name(node + 1)),
-                        |c| self.plan.channels.channels[c].config.name.clone(),
-                    );
-                AbortReason::ChannelSaturated { channel }
+    /// Sends `f` on the supervisor's bus member, retrying a full queue for
+    /// up to 50 ms.
+    fn send_frame(&mut self, f: &sled_protocol::Frame) -> Result<()> {
+        let mut last = None;
+        for _ in 0..50 {
+            match self.sup_tx.send(f) {
+                Ok(()) => return Ok(()),
+                Err(e) if e.is_transient() => {
+                    last = Some(e);
+                    self.pause(Duration::from_millis(1));
+                }
+                Err(e) => return Err(e.into()),
             }
-            CtlAbort::DaqFault { node, faults } => AbortReason::NodeFault {
-                node: self.node_name(node + 1),
-                text: if faults & 0x80 != 0 {
-                    format!("state Fault ({})", daq_fault_text(faults & 0x7f))
-                } else {
-                    daq_fault_text(faults)
-                },
-            },
-            CtlAbort::DaqStopped { node, state } => AbortReason::NodeFault {
-                node: self.node_name(node + 1),
-                text: format!("it stopped streaming mid-shot (now {state}: rebooted or reset)"),
-            },
-            CtlAbort::OverrunStreak { count } => AbortReason::OverrunStreak { count },
-            CtlAbort::RecorderOverflow { lost } => AbortReason::RecorderOverflow {
-                channel: format!("{lost} message(s) dropped by a full recorder queue"),
-            },
-            CtlAbort::SledWentSafe { reason, faults } => AbortReason::SledWentSafe {
-                text: format!(
-                    "its reason {reason}, latched faults: {}",
-                    sled_fault_text(faults)
-                ),
-            },
-            CtlAbort::FireNotTaken => AbortReason::Sequence {
-                text: format!(
-                    "the sled did not start firing after HOST_Fire (its last refusal: {})",
-                    self.last_reject.map_or("none".into(), |r| r.to_string())
-                ),
-            },
-            CtlAbort::NoRest => AbortReason::Sequence {
-                text: "the sled did not come to rest after the profile".into(),
-            },
-            CtlAbort::SupervisorGone => AbortReason::Sequence {
-                text: "the supervisor stopped taking part in the shot".into(),
-            },
+        }
+        Err(last.map_or_else(
+            || HostError::Rig("the bus refused a frame".into()),
+            HostError::from,
+        ))
+    }
+
+    /// One step of the supervisor at the shot clock's now: hands it what
+    /// the engines reported and carries out what it returns.
+    fn pump(&mut self, obs: &mut dyn Observer) {
+        let now = self.now_ns();
+        let mut inputs: Vec<Input> = self.failed.drain(..).map(Input::Failed).collect();
+        inputs.extend(self.rx_reports.try_iter().map(Input::Rx));
+        while let Ok(e) = self.ctl_events.pop() {
+            inputs.push(Input::Ctl(e));
+        }
+        if self.opts.abort_flag.load(Ordering::Relaxed) {
+            inputs.push(Input::OperatorAbort);
+        }
+        let live = &self.live;
+        inputs.push(Input::Timer(timer_check::TimerSample {
+            ticks: live.ticks.load(Ordering::Relaxed),
+            late_ticks: live.late_ticks.load(Ordering::Relaxed),
+            max_lateness_ns: live.max_lateness_ns.load(Ordering::Relaxed),
+        }));
+        for c in self.sup.step(now, inputs) {
+            self.execute(c, obs);
+        }
+        if now >= self.last_live + 100 * MS {
+            self.last_live = now;
+            obs.live(&self.live_status(now));
         }
     }
 
-    /// Pumps until `done` holds or `timeout_ns` passes; false on timeout.
-    fn wait_for(
-        &mut self,
-        timeout_ns: u64,
-        obs: &mut dyn Observer,
-        mut done: impl FnMut(&Shot<'_>) -> bool,
-    ) -> bool {
-        let until = self.now_ns() + timeout_ns;
+    /// Carries out one command of the supervisor. A failure of one the
+    /// sequence depends on goes back to it at its next step; any other is
+    /// said.
+    fn execute(&mut self, c: Command, obs: &mut dyn Observer) {
+        match c {
+            Command::Send {
+                what,
+                frame,
+                required,
+            } => {
+                if let Err(e) = self.send_frame(&frame) {
+                    if required {
+                        self.failed.push(e.to_string());
+                    } else {
+                        let now = self.now_ns();
+                        self.event(
+                            now,
+                            Level::Error,
+                            &format!("could not send {what}: {e}"),
+                            obs,
+                        );
+                    }
+                }
+            }
+            Command::Ctl { command, required } => {
+                if let Err(e) = self.command(command) {
+                    if required {
+                        self.failed.push(e.to_string());
+                    } else {
+                        let now = self.now_ns();
+                        self.event(now, Level::Error, &e.to_string(), obs);
+                    }
+                }
+            }
+            // A gone receive thread is noticed by its join.
+            Command::Rx(c) => {
+                let _ = self.rx_cmd.send(c);
+            }
+            Command::Event { at_ns, level, text } => self.event(at_ns, level, &text, obs),
+            Command::Say(text) => obs.step(&text),
+            Command::Transition { at_ns, from, to } => {
+                tracing::info!(from = from.name(), to = to.name(), "state transition");
+                let _ = self.sup_prod.push_state(at_ns, from.name(), to.name());
+                obs.step(&format!("state {from} → {to}"));
+            }
+            Command::Preshot(results) => obs.preshot(&results),
+            Command::RecordDaq {
+                zeros,
+                results,
+                window_ns,
+            } => {
+                if let Err(e) = self.record_daq(zeros, &results, window_ns) {
+                    self.failed.push(e.to_string());
+                }
+            }
+            Command::RecordCollected { sets, zeros } => self.record_collected(sets, &zeros),
+        }
+    }
+
+    /// Steps the supervisor until its sequence ends.
+    fn sequence(&mut self, obs: &mut dyn Observer) -> SeqEnd {
         loop {
             self.pump(obs);
-            if done(self) {
-                return true;
+            if let Some(end) = self.sup.end() {
+                return end.clone();
             }
+            self.pause_until_wake();
+        }
+    }
+
+    /// Steps the supervisor for `d_ns` (the post-shot recording).
+    fn run_for(&mut self, d_ns: u64, obs: &mut dyn Observer) {
+        let until = self.now_ns() + d_ns;
+        loop {
+            self.pump(obs);
             if self.now_ns() >= until {
-                return false;
+                return;
             }
-            self.pause(Duration::from_millis(2));
+            self.pause_until_wake();
         }
     }
 
-    fn aborted(&self) -> bool {
-        self.machine.state().kind() == StateKind::Aborted
+    /// Waits for the supervisor's next wake-up: at most 2 ms, at least
+    /// 0.1 ms (time must pass on the co-simulation's clock).
+    fn pause_until_wake(&mut self) {
+        let now = self.now_ns();
+        let wake = self.sup.wake_ns().unwrap_or(now + 2 * MS);
+        let d = wake.saturating_sub(now).clamp(100_000, 2 * MS);
+        self.pause(Duration::from_nanos(d));
     }
 
-    /// The sequence up to the end of the shot.
-    fn sequence(&mut self, obs: &mut dyn Observer) -> SeqEnd {
-        let end = match self.sequence_inner(obs) {
-            Ok(end) => end,
-            Err(e) => SeqEnd::Stopped(e.to_string()),
-        };
-        // A sequence that stops with the sled armed or moving commands it
-        // safe first.
-        if let SeqEnd::Stopped(why) = &end
-            && matches!(
-                self.machine.state().kind(),
-                StateKind::Armed | StateKind::Firing | StateKind::Braking
-            )
-        {
-            let text = why.clone();
-            self.step(
-                self.now_ns(),
-                Event::Abort(AbortReason::Sequence { text }),
-                obs,
-            );
-            return self.wait_final(obs);
-        }
-        end
-    }
-
-    fn sequence_inner(&mut self, obs: &mut dyn Observer) -> Result<SeqEnd> {
-        macro_rules! stop_if_aborted {
-            () => {
-                if self.aborted() {
-                    return Ok(self.wait_final(obs));
+    /// Opens the DAQ groups with each channel's zero offset in its
+    /// metadata, writes the pre-shot window's metadata, and has the receive
+    /// engine zero and record the DAQ sets from now on.
+    fn record_daq(
+        &mut self,
+        zeros: Vec<f64>,
+        results: &[ChannelZero],
+        (win_start, win_end): (u64, u64),
+    ) -> Result<()> {
+        let map = &self.plan.channels;
+        let mut groups = Vec::with_capacity(map.daq.len());
+        if let Some(rec) = self.rec.as_mut() {
+            for (node, d) in map.daq.iter().enumerate() {
+                let chans = node_channels(map, node);
+                if chans.is_empty() {
+                    groups.push(None);
+                    continue;
                 }
-            };
-        }
-        // 1. Connect.
-        obs.step("connecting: waiting for every node's heartbeat");
-        let timeout = (self.opts.connect_timeout_s * 1e9) as u64;
-        let ok = self.wait_for(timeout, obs, |s| {
-            s.machine.state().kind() != StateKind::Disconnected
-        });
-        stop_if_aborted!();
-        if !ok {
-            return Ok(SeqEnd::Stopped(format!(
-                "no answer from {} within {:.1} s",
-                self.silent_nodes().join(", "),
-                self.opts.connect_timeout_s
-            )));
-        }
-
-        // 2. The sled must be Idle; a Safe sled from an earlier shot is reset.
-        self.sled_to_idle(obs)?;
-        stop_if_aborted!();
-
-        // 3. Node clocks.
-        let locked = self.wait_for(1_500 * MS, obs, |s| s.locked.iter().all(|l| *l));
-        if !locked {
-            let names: Vec<String> = (0..self.locked.len())
-                .filter(|i| !self.locked[*i])
-                .map(|i| self.node_name(i))
-                .collect();
-            let text = format!(
-                "time sync has no drift estimate yet for {}: its stamps are mapped on the offset alone",
-                names.join(", ")
-            );
-            self.event(Level::Warning, &text, obs);
-        }
-        stop_if_aborted!();
-
-        // 4. Upload.
-        self.upload(obs)?;
-        stop_if_aborted!();
-
-        // 5. DAQ streams, the pre-shot window, zeroing.
-        let blockers_preshot = self.preshot(obs)?;
-        stop_if_aborted!();
-
-        // 6. Arm.
-        let mut blockers = self.arm_blockers();
-        blockers.extend(blockers_preshot);
-        if let Some(b) = self.timer_check(obs) {
-            blockers.push(b);
-        }
-        let token = TestToken(self.plan.token);
-        let step = self.step(self.now_ns(), Event::ArmRequest { token, blockers }, obs);
-        if let Some(refusal) = step.refusal {
-            return Ok(SeqEnd::Stopped(refusal.to_string()));
-        }
-        obs.step("arming");
-        let session_before = self.status.as_ref().map(|(_, s)| s.arm_session);
-        let rejects_before = self.reject_events;
-        // Echo the challenge the sled announces now (docs/protocol.md).
-        let challenge = self.status.as_ref().map_or(0, |(_, s)| s.challenge);
-        let arm = HostArm::signed(
-            &self.key,
-            self.plan.token,
-            self.plan.upload.crc(),
-            self.plan.arm_window_s,
-            challenge,
-        )?;
-        // The heartbeat says Armed before the sled needs it (at fire).
-        self.send(&arm)?;
-        let armed = self.wait_for(1_000 * MS, obs, |s| {
-            s.reject_events > rejects_before
-                || s.status.as_ref().is_some_and(|(_, st)| {
-                    st.state == SledState::Armed && Some(st.arm_session) != session_before
-                })
-        });
-        stop_if_aborted!();
-        let (session, fire_nonce) = match &self.status {
-            Some((_, st)) if armed && st.state == SledState::Armed => {
-                (st.arm_session, st.challenge)
+                let signals: Vec<Signal> = chans
+                    .iter()
+                    .map(|i| daq_signal(&map.channels[*i].config, zeros[*i], &d.name))
+                    .collect();
+                groups.push(Some(rec.add_group(
+                    SignalKind::Measured,
+                    &d.name,
+                    &signals,
+                )?));
             }
-            _ => {
-                let why = if self.reject_events > rejects_before {
-                    format!(
-                        "the sled refused HOST_Arm: {}",
-                        self.last_reject.map_or("?".into(), |r| r.to_string())
-                    )
-                } else {
-                    "the sled did not confirm the arm within 1 s".into()
-                };
-                self.step(
-                    self.now_ns(),
-                    Event::Abort(AbortReason::Sequence { text: why }),
-                    obs,
-                );
-                return Ok(self.wait_final(obs));
+            #[derive(Serialize)]
+            struct PreshotMeta<'a> {
+                window_start_s: f64,
+                window_end_s: f64,
+                rule: &'static str,
+                channels: &'a [ChannelZero],
             }
-        };
-        let text = format!("armed: session {session}, token {:08x}", self.plan.token);
-        self.event(Level::Info, &text, obs);
-
-        // 7. Countdown to t = 0.
-        let fire_lead = 30 * MS;
-        let t0 = self.t0_ns;
-        if self.now_ns() + fire_lead > t0 {
-            self.step(
-                self.now_ns(),
-                Event::Abort(AbortReason::Sequence {
-                    text: format!(
-                        "the rig was not armed before t = 0: the countdown ({:.1} s) is too short for this rig",
-                        self.opts.countdown_s
-                    ),
-                }),
-                obs,
-            );
-            return Ok(self.wait_final(obs));
+            rec.add_metadata_from(
+                shot::META_PRESHOT,
+                &PreshotMeta {
+                    window_start_s: (win_start as f64 - self.t0_ns as f64) * 1e-9,
+                    window_end_s: (win_end as f64 - self.t0_ns as f64) * 1e-9,
+                    rule: "offset ≤ 5 % of full scale, noise ≤ 0.5 % of full scale RMS, no sample at the range, not constant",
+                    channels: results,
+                },
+            )?;
         }
-        obs.step(&format!(
-            "armed: firing at t = 0, in {:.1} s",
-            (t0 - self.now_ns()) as f64 * 1e-9
-        ));
-        let remaining = (t0 - fire_lead).saturating_sub(self.now_ns());
-        self.wait_for(remaining, obs, |s| {
-            s.machine.state().kind() != StateKind::Armed
-        });
-        if self.machine.state().kind() != StateKind::Armed {
-            if let State::Idle = self.machine.state() {
-                return Ok(SeqEnd::Stopped(
-                    "the arm window expired before the fire: the sled was disarmed".into(),
-                ));
-            }
-            return Ok(self.wait_final(obs));
-        }
-        let step = self.step(t0, Event::FireRequest { token }, obs);
-        if step.arm_expired {
-            return Ok(SeqEnd::Stopped(
-                "the arm window expired before the fire: the sled was disarmed".into(),
-            ));
-        }
-        if let Some(r) = step.refusal {
-            return Ok(SeqEnd::Stopped(r.to_string()));
-        }
-        if step
-            .actions
-            .iter()
-            .any(|a| matches!(a, Action::SendFire { .. }))
-        {
-            let fire = HostFire::signed(&self.key, self.plan.token, session, fire_nonce)?;
-            self.command(CtlCommand::Fire { fire, at_ns: t0 })?;
-        }
-
-        // 8. The shot.
-        let profile_s = self.plan.command_mps2.len() as f64 * self.plan.period_ns as f64 * 1e-9;
-        let budget = ((profile_s + 8.0) * 1e9) as u64 + (t0.saturating_sub(self.now_ns()));
-        let done = self.wait_for(budget, obs, |s| s.machine.state().is_final());
-        if !done && !self.machine.state().is_final() {
-            self.step(
-                self.now_ns(),
-                Event::Abort(AbortReason::Sequence {
-                    text: "the shot did not end in time".into(),
-                }),
-                obs,
-            );
-            return Ok(self.wait_final(obs));
-        }
-        Ok(SeqEnd::Final)
+        let _ = self.rx_cmd.send(RxCommand::SetZeros(zeros));
+        let _ = self.rx_cmd.send(RxCommand::RecordDaq(groups.clone()));
+        self.daq_groups = groups;
+        Ok(())
     }
 
-    /// After an abort: waits for the sled's confirmation (or the machine's
-    /// watchdog fallback).
-    fn wait_final(&mut self, obs: &mut dyn Observer) -> SeqEnd {
-        let t = self.machine.timing();
-        let budget = t.safe_confirm_timeout + t.sled_watchdog_timeout + 500 * MS;
-        self.wait_for(budget, obs, |s| s.machine.state().is_final());
-        SeqEnd::Final
+    /// Writes the sets collected before the DAQ groups recorded, zeroed.
+    fn record_collected(&mut self, sets: Vec<DaqSet>, zeros: &[f64]) {
+        let map = &self.plan.channels;
+        for (node, t, values) in sets {
+            let Some(Some(g)) = self.daq_groups.get(node) else {
+                continue;
+            };
+            let row: Vec<f64> = node_channels(map, node)
+                .iter()
+                .map(|ch| values[map.channels[*ch].input] - zeros[*ch])
+                .collect();
+            let _ = self.plan_prod.push_row(*g, t, &row);
+        }
     }
 }
 
 impl Drop for Shot<'_> {
     fn drop(&mut self) {
-        // Engines still running (an error path) are stopped; after
-        // `finish` this finds them stopped already.
-        let _ = self.engines.stop(&self.live, &self.rx_cmd);
-    }
-}
-
-/// The wire reason of an abort.
-pub fn wire_reason(r: &AbortReason) -> WireReason {
-    match r {
-        AbortReason::Operator => WireReason::Operator,
-        AbortReason::HeartbeatLost { .. } => WireReason::HeartbeatLost,
-        AbortReason::LimitExceeded { what, .. } if what.contains("over-travel") => {
-            WireReason::OverTravel
-        }
-        AbortReason::LimitExceeded { what, .. } if what.contains("over-speed") => {
-            WireReason::OverSpeed
-        }
-        AbortReason::LimitExceeded { .. } => WireReason::Internal,
-        AbortReason::ChannelSaturated { .. } => WireReason::ChannelSaturated,
-        AbortReason::ChannelStuck { .. } => WireReason::NodeFault,
-        AbortReason::AccelOffCommand { .. } => WireReason::AccelDeviation,
-        AbortReason::RecorderOverflow { .. } => WireReason::RecorderOverflow,
-        AbortReason::OverrunStreak { .. } => WireReason::ControlOverrun,
-        AbortReason::SledFault { .. } | AbortReason::NodeFault { .. } => WireReason::NodeFault,
-        AbortReason::SledWentSafe { .. } | AbortReason::Sequence { .. } => WireReason::Internal,
+        // Engines still running (an error path, whose error is what the
+        // caller reports) are stopped; after `finish` this finds them
+        // stopped already.
+        let _ = self.engines.stop();
     }
 }
 
