@@ -553,14 +553,14 @@ impl<'p> Shot<'p> {
             .map_err(HostError::from)
             .and_then(|f| self.send_frame(&f));
         if let Err(e) = sent {
-            let now = self.now_ns();
-            self.event(
-                now,
-                Level::Error,
-                &format!("could not send {what}: {e}"),
-                obs,
-            );
+            self.say_error(&format!("could not send {what}: {e}"), obs);
         }
+    }
+
+    /// A failure nothing waits on, said now as an error event.
+    fn say_error(&mut self, text: &str, obs: &mut dyn Observer) {
+        let now = self.now_ns();
+        self.event(now, Level::Error, text, obs);
     }
 
     /// Sends `f` on the supervisor's bus member, retrying a full queue for
@@ -624,13 +624,7 @@ impl<'p> Shot<'p> {
                     if required {
                         self.failed.push(e.to_string());
                     } else {
-                        let now = self.now_ns();
-                        self.event(
-                            now,
-                            Level::Error,
-                            &format!("could not send {what}: {e}"),
-                            obs,
-                        );
+                        self.say_error(&format!("could not send {what}: {e}"), obs);
                     }
                 }
             }
@@ -639,8 +633,7 @@ impl<'p> Shot<'p> {
                     if required {
                         self.failed.push(e.to_string());
                     } else {
-                        let now = self.now_ns();
-                        self.event(now, Level::Error, &e.to_string(), obs);
+                        self.say_error(&e.to_string(), obs);
                     }
                 }
             }

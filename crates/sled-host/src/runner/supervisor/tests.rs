@@ -28,13 +28,18 @@ fn supervisor<'p>(plan: &'p Plan, opts: &'p RunOptions) -> Supervisor<'p> {
     )
 }
 
-fn sends(cmds: &[Command]) -> Vec<sled_protocol::CanId> {
+/// The frames among `cmds`, in order.
+fn frames(cmds: &[Command]) -> Vec<sled_protocol::Frame> {
     cmds.iter()
         .filter_map(|c| match c {
-            Command::Send { frame, .. } => Some(frame.id()),
+            Command::Send { frame, .. } => Some(*frame),
             _ => None,
         })
         .collect()
+}
+
+fn sends(cmds: &[Command]) -> Vec<sled_protocol::CanId> {
+    frames(cmds).iter().map(|f| f.id()).collect()
 }
 
 fn idle_sled(at: Nanos) -> Input {
@@ -133,15 +138,7 @@ fn the_upload_sends_one_segment_per_millisecond_and_resumes_where_the_sled_lost_
     // Segments 1 and 2, a millisecond apart.
     let seg = |k: usize| plan.upload.segments()[k].to_frame().unwrap();
     for (k, at) in [(1, t + MS), (2, t + 2 * MS)] {
-        let cmds = s.step(at, []);
-        let frames: Vec<_> = cmds
-            .iter()
-            .filter_map(|c| match c {
-                Command::Send { frame, .. } => Some(*frame),
-                _ => None,
-            })
-            .collect();
-        assert_eq!(frames, vec![seg(k)]);
+        assert_eq!(frames(&s.step(at, [])), vec![seg(k)]);
     }
     // The sled lost the sequence at segment 1: it comes again.
     let lost = Input::Rx(RxReport::Profile {
@@ -152,15 +149,7 @@ fn the_upload_sends_one_segment_per_millisecond_and_resumes_where_the_sled_lost_
             profile_crc: 0,
         },
     });
-    let cmds = s.step(t + 3 * MS, [lost]);
-    let frames: Vec<_> = cmds
-        .iter()
-        .filter_map(|c| match c {
-            Command::Send { frame, .. } => Some(*frame),
-            _ => None,
-        })
-        .collect();
-    assert_eq!(frames, vec![seg(1)]);
+    assert_eq!(frames(&s.step(t + 3 * MS, [lost])), vec![seg(1)]);
 }
 
 #[test]
