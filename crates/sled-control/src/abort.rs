@@ -280,16 +280,21 @@ pub const SLED_FAULT_NAMES: [&str; 10] = [
 
 /// The sled's fault bits as words (`OverTravel, Brake`).
 pub fn sled_fault_text(bits: u16) -> String {
-    let names: Vec<&str> = SLED_FAULT_NAMES
+    bit_names(&SLED_FAULT_NAMES, u32::from(bits))
+}
+
+/// The names of the set bits of `bits` (bit i named `names[i]`), or "none".
+fn bit_names(names: &[&str], bits: u32) -> String {
+    let set: Vec<&str> = names
         .iter()
         .enumerate()
         .filter(|(i, _)| bits & (1 << i) != 0)
         .map(|(_, n)| *n)
         .collect();
-    if names.is_empty() {
+    if set.is_empty() {
         "none".into()
     } else {
-        names.join(", ")
+        set.join(", ")
     }
 }
 
@@ -298,17 +303,7 @@ pub const DAQ_FAULT_NAMES: [&str; 4] = ["Adc", "Overrun", "Config", "SyncLost"];
 
 /// A DAQ node's fault bits as words.
 pub fn daq_fault_text(bits: u8) -> String {
-    let names: Vec<&str> = DAQ_FAULT_NAMES
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| bits & (1 << i) != 0)
-        .map(|(_, n)| *n)
-        .collect();
-    if names.is_empty() {
-        "none".into()
-    } else {
-        names.join(", ")
-    }
+    bit_names(&DAQ_FAULT_NAMES, u32::from(bits))
 }
 
 #[cfg(test)]
