@@ -9,6 +9,8 @@
 //! subtrees of j and k, and the generalized force of point forces is
 //! `Q_j = d_j · Σ_{p below j} F_p`. The derivation is in `docs/model.md`.
 
+mod chol_unrolled;
+
 /// Number of generalized coordinates.
 pub const N: usize = 12;
 
@@ -292,35 +294,78 @@ pub struct Chol {
     inv: [f64; N],
 }
 
+/// [`ROW_PATTERN`] as ranges: row i's structural non-zeros left of the
+/// diagonal are exactly the columns `ROW_SPAN[i].0..ROW_SPAN[i].1` (empty
+/// where start = end), so the factor and the solves run over contiguous
+/// slices without an index list (checked against [`ROW_PATTERN`] in the tests).
+pub const ROW_SPAN: [(usize, usize); N] = [
+    (0, 0),
+    (0, 1),
+    (2, 2),
+    (0, 3),
+    (0, 4),
+    (5, 5),
+    (5, 6),
+    (0, 7),
+    (0, 8),
+    (9, 9),
+    (0, 10),
+    (0, 11),
+];
+
+/// Σ a_k b_k in ascending k (the order the factor has always summed in, so
+/// the results do not move with the storage).
+#[cfg(test)]
+#[inline(always)]
+fn sub_dot(mut s: f64, a: &[f64], b: &[f64]) -> f64 {
+    for (x, y) in a.iter().zip(b) {
+        s -= x * y;
+    }
+    s
+}
+
 impl Chol {
     /// Factors a symmetric positive-definite matrix; `None` if it is not.
     /// Only the structurally non-zero entries of the factor are computed
-    /// (the tree order has no fill-in: [`ROW_PATTERN`]).
+    /// (the tree order has no fill-in: [`ROW_PATTERN`], as [`ROW_SPAN`]).
     pub fn new(a: &[[f64; N]; N]) -> Option<Chol> {
-        let mut l = [[0.0; N]; N];
-        let mut inv = [0.0; N];
+        let mut out = Chol::placeholder();
+        out.refactor(a).then_some(out)
+    }
+
+    /// Factors `a` into `self` (no copy of the factor); false if `a` is not
+    /// positive definite (then `self` holds garbage). Straight-line code
+    /// generated from [`ROW_SPAN`] (`chol_unrolled.rs`); it computes exactly
+    /// what [`Chol::refactor_loops`] does.
+    pub fn refactor(&mut self, a: &[[f64; N]; N]) -> bool {
+        chol_unrolled::factor(a, &mut self.l, &mut self.inv)
+    }
+
+    /// The factor as loops over [`ROW_SPAN`]: the reference the generated
+    /// code is tested against.
+    #[cfg(test)]
+    fn refactor_loops(&mut self, a: &[[f64; N]; N]) -> bool {
+        let inv = &mut self.inv;
         for i in 0..N {
             let ai = ORDER[i];
-            let pat = ROW_PATTERN[i];
-            for &j in pat {
-                // l[i][j] = (a_ij − Σ_{k<j} l[i][k] l[j][k]) / l[j][j], over k in both patterns.
-                let mut s = a[ai][ORDER[j]];
-                for &k in ROW_PATTERN[j] {
-                    s -= l[i][k] * l[j][k];
-                }
-                l[i][j] = s * inv[j];
+            let (lo, hi) = ROW_SPAN[i];
+            let (done, rest) = self.l.split_at_mut(i);
+            let li = &mut rest[0];
+            for j in lo..hi {
+                // l[i][j] = (a_ij − Σ_k l[i][k] l[j][k]) / l[j][j] over the
+                // columns in both patterns (row i is zero left of lo).
+                let k0 = lo.max(ROW_SPAN[j].0);
+                let s = sub_dot(a[ai][ORDER[j]], &li[k0..j], &done[j][k0..j]);
+                li[j] = s * inv[j];
             }
-            let mut d = a[ai][ai];
-            for &k in pat {
-                d -= l[i][k] * l[i][k];
-            }
+            let d = sub_dot(a[ai][ai], &li[lo..hi], &li[lo..hi]);
             if d.is_nan() || d <= 0.0 {
-                return None;
+                return false;
             }
-            l[i][i] = d.sqrt();
-            inv[i] = 1.0 / l[i][i];
+            li[i] = d.sqrt();
+            inv[i] = 1.0 / li[i];
         }
-        Some(Chol { l, inv })
+        true
     }
 
     /// A factor of nothing (zeros), a placeholder to be overwritten.
@@ -331,24 +376,28 @@ impl Chol {
         }
     }
 
-    /// Solves A x = b.
+    /// Solves A x = b (straight-line code, the same as [`Chol::solve_loops`]).
     pub fn solve(&self, b: &[f64; N]) -> [f64; N] {
+        chol_unrolled::solve(&self.l, &self.inv, b)
+    }
+
+    /// The solve as loops over [`ROW_SPAN`]: the reference of the generated code.
+    #[cfg(test)]
+    fn solve_loops(&self, b: &[f64; N]) -> [f64; N] {
         let l = &self.l;
         let mut y = [0.0; N];
         for i in 0..N {
-            let row = &l[i];
-            let mut s = b[ORDER[i]];
-            for &k in ROW_PATTERN[i] {
-                s -= row[k] * y[k];
-            }
+            let (lo, hi) = ROW_SPAN[i];
+            let s = sub_dot(b[ORDER[i]], &l[i][lo..hi], &y[lo..hi]);
             y[i] = s * self.inv[i];
         }
         // Back substitution with Lᵀ, row by row of L.
         for i in (0..N).rev() {
             y[i] *= self.inv[i];
             let yi = y[i];
-            for &k in ROW_PATTERN[i] {
-                y[k] -= l[i][k] * yi;
+            let (lo, hi) = ROW_SPAN[i];
+            for (yk, lk) in y[lo..hi].iter_mut().zip(&l[i][lo..hi]) {
+                *yk -= lk * yi;
             }
         }
         let mut x = [0.0; N];
@@ -387,5 +436,64 @@ impl Chol {
             }
         }
         m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mass matrix of the model's structure at a random-ish posture.
+    fn matrix(seed: u64) -> [[f64; N]; N] {
+        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let masses: [f64; NP] = std::array::from_fn(|_| 0.01 + next());
+        let geom = Geom {
+            lb: 5.0 + next(),
+            l: std::array::from_fn(|_| 5.0 + 10.0 * next()),
+            c1: next(),
+            c2: -next(),
+        };
+        let q: [f64; N] = std::array::from_fn(|_| 2.0 * next() - 1.0);
+        let kin = Kin::new(&geom, &q, &[0.0; N]);
+        mass_matrix(&mass_table(&masses), 0.5 + next(), &kin)
+    }
+
+    #[test]
+    fn row_span_is_row_pattern() {
+        for i in 0..N {
+            let (lo, hi) = ROW_SPAN[i];
+            let span: Vec<usize> = (lo..hi).collect();
+            assert_eq!(span, ROW_PATTERN[i], "row {i}");
+        }
+    }
+
+    #[test]
+    fn generated_factor_and_solve_equal_the_loops_to_the_bit() {
+        for seed in 0..200 {
+            let a = matrix(seed);
+            let mut gen_ = Chol::placeholder();
+            let mut loops = Chol::placeholder();
+            assert!(gen_.refactor(&a) && loops.refactor_loops(&a), "seed {seed}");
+            for i in 0..N {
+                for j in 0..N {
+                    assert_eq!(gen_.l[i][j].to_bits(), loops.l[i][j].to_bits(), "l[{i}][{j}]");
+                }
+                assert_eq!(gen_.inv[i].to_bits(), loops.inv[i].to_bits());
+            }
+            let b: [f64; N] = std::array::from_fn(|k| (k as f64 - 5.5) * (seed as f64 + 1.0));
+            let (x1, x2) = (gen_.solve(&b), loops.solve_loops(&b));
+            for k in 0..N {
+                assert_eq!(x1[k].to_bits(), x2[k].to_bits(), "x[{k}]");
+            }
+        }
+        // Not positive definite: both refuse.
+        let mut a = matrix(7);
+        a[T5][T5] = -1.0;
+        assert!(!Chol::placeholder().refactor(&a));
+        assert!(!Chol::placeholder().refactor_loops(&a));
     }
 }

@@ -838,11 +838,22 @@ impl Model {
 
         // Solve.
         let mm = kin::mass_matrix(&self.mass_table, p.eyes, &kin);
-        let chol = kin::Chol::new(&mm).ok_or(ModelError::Singular { t_s })?;
+        // Factor straight into the caller's slot when it keeps one (no copy
+        // of the 1.2 KB factor); the slot is marked stale until this succeeds.
+        let mut local = None;
+        let slot = match factor {
+            Some(s) => s,
+            None => local.insert(([f64::NAN; N], kin::Chol::placeholder())),
+        };
+        slot.0 = [f64::NAN; N];
+        if !slot.1.refactor(&mm) {
+            return Err(ModelError::Singular { t_s });
+        }
+        let chol = &slot.1;
         let mut qdd = chol.solve(&qf);
 
         if ratchet {
-            self.ratchet(&chol, &sd, &mut qdd, &mut fr);
+            self.ratchet(chol, &sd, &mut qdd, &mut fr);
         }
 
         // Floor-reaction moment about A (the report's R_S^M, counter-clockwise).
@@ -859,10 +870,7 @@ impl Model {
                 reason: "non-finite acceleration".into(),
             });
         }
-        if let Some(out) = factor {
-            out.0 = *q;
-            out.1 = chol;
-        }
+        slot.0 = *q;
         Ok(Eval {
             qdd,
             forces: fr,
