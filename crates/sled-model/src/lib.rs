@@ -16,6 +16,7 @@
 // Index loops read like the matrix algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod batch;
 pub mod error;
 pub mod forces;
 pub mod integrate;
@@ -28,6 +29,7 @@ pub mod study;
 pub mod sweep;
 pub mod table2;
 
+pub use batch::Batch;
 pub use error::ModelError;
 pub use integrate::{IntState, Method, Stats};
 pub use model::{

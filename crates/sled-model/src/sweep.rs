@@ -2,8 +2,8 @@
 //! cases (pulses × load-limiter settings × slack × any Table II code …),
 //! run them, and tabulate the maxima of the design variables.
 //!
-//! [`run_case`] runs one case; [`run_parallel`] runs a list of them on the
-//! rayon pool it is called in, calling a progress callback after each one,
+//! [`run_case`] runs one case; [`run_parallel`] runs a list of them as one
+//! [`crate::batch::Batch`] on the rayon pool it is called in, calling a progress callback after each one,
 //! and returns the results in case order. The caller owns the threads: it
 //! picks the pool and its size (`pool.install(|| run_parallel(..))`); called
 //! outside any pool, rayon's global pool is used. The cases are independent
@@ -11,16 +11,13 @@
 //! number of threads (tested). No clock is read here: a caller that wants
 //! wall times measures them around the call.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-use rayon::prelude::*;
-
+use crate::batch::Batch;
 use crate::error::ModelError;
 use crate::integrate::Stats;
 use crate::model::Model;
 use crate::output::{DesignVariables, Peaks, Sample};
 use crate::params::{LoadLimiter, Scenario, SeatParams};
-use crate::sim::{PulseInput, RunOptions, run};
+use crate::sim::{PulseInput, RunOptions, Trace, run};
 
 /// What a run keeps besides its maxima.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -213,13 +210,9 @@ fn join(a: &str, b: &str) -> String {
     }
 }
 
-/// Runs one case; `opts.output_interval_s` is replaced by what the case's
+/// The run options of one case: `opts` with the output interval its
 /// [`Record`] asks for.
-pub fn run_case<P: PulseInput>(
-    case: &Case<P>,
-    opts: &RunOptions,
-) -> Result<CaseResult, ModelError> {
-    let model = Model::new(case.params.clone(), case.scenario)?;
+fn case_options<P>(case: &Case<P>, opts: &RunOptions) -> Result<RunOptions, ModelError> {
     let output_interval_s = match case.record {
         Record::PeaksOnly => 0.0,
         Record::Series { interval_s } if interval_s.is_finite() && interval_s > 0.0 => interval_s,
@@ -229,12 +222,14 @@ pub fn run_case<P: PulseInput>(
             )));
         }
     };
-    let opts = RunOptions {
+    Ok(RunOptions {
         output_interval_s,
         ..*opts
-    };
-    let tr = run(&model, &case.pulse, &opts)?;
-    Ok(CaseResult {
+    })
+}
+
+fn case_result<P>(case: &Case<P>, tr: Trace) -> CaseResult {
+    CaseResult {
         label: case.label.clone(),
         load_limiter_lbf: case.scenario.load_limiter.lbf(&case.params),
         peaks: tr.peaks,
@@ -242,37 +237,45 @@ pub fn run_case<P: PulseInput>(
         stats: tr.stats,
         t_end_s: tr.t_end_s,
         series: tr.samples.iter().map(DesignSample::from_sample).collect(),
-    })
+    }
 }
 
-/// Runs every case on the current rayon pool and returns the results in the
-/// order of `cases`. `progress` is called once per case as it finishes (from
-/// the worker that ran it, so in completion order); a failed case does not
-/// stop the others.
+/// Runs one case; `opts.output_interval_s` is replaced by what the case's
+/// [`Record`] asks for.
+pub fn run_case<P: PulseInput>(
+    case: &Case<P>,
+    opts: &RunOptions,
+) -> Result<CaseResult, ModelError> {
+    let model = Model::new(case.params.clone(), case.scenario)?;
+    let tr = run(&model, &case.pulse, &case_options(case, opts)?)?;
+    Ok(case_result(case, tr))
+}
+
+/// Runs every case as one [`Batch`] on the current rayon pool (each
+/// distinct seat and scenario built once) and returns the results in the
+/// order of `cases`, the same as [`run_case`] gives each. `progress` is
+/// called once per case as it finishes (from the worker that ran it, so in
+/// completion order); a failed case does not stop the others.
 pub fn run_parallel<P: PulseInput + Sync>(
     cases: &[Case<P>],
     opts: &RunOptions,
     progress: &(dyn Fn(&Progress<'_>) + Sync),
 ) -> Vec<Result<CaseResult, ModelError>> {
-    let done = AtomicUsize::new(0);
+    let batch = Batch::new(cases.iter().map(|c| (&c.params, &c.scenario)));
     let total = cases.len();
-    cases
-        .par_iter()
-        // One case per task: runs differ in cost by 10x (seat damping), so
-        // let work stealing balance them rather than fixed chunks.
-        .with_max_len(1)
-        .map(|case| {
-            let r = run_case(case, opts);
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+    batch.run(
+        |i| &cases[i].pulse,
+        |i| case_options(&cases[i], opts),
+        |i, tr| case_result(&cases[i], tr),
+        |i, done, ok| {
             progress(&Progress {
-                done: n,
+                done,
                 total,
-                label: &case.label,
-                ok: r.is_ok(),
-            });
-            r
-        })
-        .collect()
+                label: &cases[i].label,
+                ok,
+            })
+        },
+    )
 }
 
 /// The results as CSV: label, load limiter, then every design variable's
