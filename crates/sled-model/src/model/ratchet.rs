@@ -122,7 +122,13 @@ fn constraint_response(chol: &kin::Chol, sd: &SeatDef, mu: &[f64; 3]) -> [f64; N
 /// Gaussian elimination with partial pivoting on the leading m×m block (m ≤ 3).
 fn solve_small(mut a: [[f64; 3]; 3], mut b: [f64; 3], m: usize) -> Option<[f64; 3]> {
     for col in 0..m {
-        let piv = (col..m).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        // The last of the largest |a[i][col]| (what `Iterator::max_by` picks).
+        let mut piv = col;
+        for i in col + 1..m {
+            if a[i][col].abs().total_cmp(&a[piv][col].abs()).is_ge() {
+                piv = i;
+            }
+        }
         if a[piv][col].abs() < 1e-300 {
             return None;
         }
@@ -154,8 +160,13 @@ fn solve_lcp(a: &[[f64; 3]; 3], b: &[f64; 3], cand: &[usize]) -> Option<[f64; 3]
     let n = cand.len();
     // The likeliest active set first: the candidates that would go negative.
     let guess: u32 = (0..n).filter(|&i| b[cand[i]] < 0.0).map(|i| 1 << i).sum();
-    let order = std::iter::once(guess).chain((0u32..(1 << n)).filter(move |&m| m != guess));
-    for mask in order {
+    for k in 0..=(1u32 << n) {
+        // The guess, then every other active set in order.
+        let mask = match k {
+            0 => guess,
+            _ if k - 1 == guess => continue,
+            _ => k - 1,
+        };
         let mut act_buf = [0usize; 3];
         let mut na = 0;
         for (i, &c) in cand.iter().enumerate() {
@@ -186,9 +197,13 @@ fn solve_lcp(a: &[[f64; 3]; 3], b: &[f64; 3], cand: &[usize]) -> Option<[f64; 3]
                 continue;
             }
         }
-        let ok = cand.iter().all(|&i| {
-            let w: f64 = b[i] + (0..3).map(|j| a[i][j] * mu[j]).sum::<f64>();
-            act.contains(&i) || w >= -1e-9 * (1.0 + b[i].abs())
+        // Each inactive candidate must not go negative (the active ones are
+        // zero by construction).
+        let ok = cand.iter().enumerate().all(|(r, &i)| {
+            mask & (1 << r) != 0 || {
+                let w = b[i] + (a[i][0] * mu[0] + a[i][1] * mu[1] + a[i][2] * mu[2]);
+                w >= -1e-9 * (1.0 + b[i].abs())
+            }
         });
         if ok {
             for v in &mut mu {
