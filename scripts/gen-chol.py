@@ -6,7 +6,7 @@ in the same ascending order as the loop versions in kin.rs, so the results are
 the same to the bit (a test checks it); straight-line code has no loop or
 bounds-check overhead on rows of 0 to 11 entries.
 
-    python3 scripts/gen-chol.py > crates/sled-model/src/kin/chol_unrolled.rs
+    python3 scripts/gen-chol.py > crates/sled-model/src/kin/chol_unrolled.rs && cargo fmt --all
 """
 
 N = 12

@@ -193,7 +193,15 @@ mod tests {
             assert_eq!(tr.peaks, alone.peaks, "member {i}");
         }
         // Different pulses on the same model give different answers.
-        let belt = |i: usize| out[i].as_ref().unwrap().peaks.get("belt_load").unwrap().value;
+        let belt = |i: usize| {
+            out[i]
+                .as_ref()
+                .unwrap()
+                .peaks
+                .get("belt_load")
+                .unwrap()
+                .value
+        };
         assert!(belt(0) != belt(2));
     }
 

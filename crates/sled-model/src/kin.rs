@@ -445,9 +445,13 @@ mod tests {
 
     /// A mass matrix of the model's structure at a random-ish posture.
     fn matrix(seed: u64) -> [[f64; N]; N] {
-        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut x = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let mut next = || {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (x >> 11) as f64 / (1u64 << 53) as f64
         };
         let masses: [f64; NP] = std::array::from_fn(|_| 0.01 + next());
@@ -480,7 +484,11 @@ mod tests {
             assert!(gen_.refactor(&a) && loops.refactor_loops(&a), "seed {seed}");
             for i in 0..N {
                 for j in 0..N {
-                    assert_eq!(gen_.l[i][j].to_bits(), loops.l[i][j].to_bits(), "l[{i}][{j}]");
+                    assert_eq!(
+                        gen_.l[i][j].to_bits(),
+                        loops.l[i][j].to_bits(),
+                        "l[{i}][{j}]"
+                    );
                 }
                 assert_eq!(gen_.inv[i].to_bits(), loops.inv[i].to_bits());
             }

@@ -72,7 +72,12 @@ impl Model {
         self.seat_deformations_trig(q, qd, q[TS].sin_cos())
     }
 
-    pub(super) fn seat_deformations_trig(&self, q: &[f64; N], qd: &[f64; N], (s, c): (f64, f64)) -> SeatDef {
+    pub(super) fn seat_deformations_trig(
+        &self,
+        q: &[f64; N],
+        qd: &[f64; N],
+        (s, c): (f64, f64),
+    ) -> SeatDef {
         let (h, d, e) = (self.params.ysi, self.params.d, self.params.e);
         let y0 = self.q0[YS];
         let w = qd[TS];

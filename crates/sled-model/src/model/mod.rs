@@ -453,5 +453,4 @@ impl Model {
             ay: -self.scenario.quo * ax,
         }
     }
-
 }

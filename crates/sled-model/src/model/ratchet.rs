@@ -16,7 +16,13 @@ impl Model {
     /// The report's no-unloading rule as a unilateral constraint: for each
     /// seat element at rest (ṡ ≈ 0) the acceleration s̈ must not be negative;
     /// the element's force drops below its law by μ ≥ 0 where it holds.
-    pub(super) fn ratchet(&self, chol: &kin::Chol, sd: &SeatDef, qdd: &mut [f64; N], fr: &mut Forces) {
+    pub(super) fn ratchet(
+        &self,
+        chol: &kin::Chol,
+        sd: &SeatDef,
+        qdd: &mut [f64; N],
+        fr: &mut Forces,
+    ) {
         let mut cand = [0usize; 3];
         let mut nc = 0;
         for k in 0..3 {
