@@ -126,6 +126,8 @@ pub struct IntState {
     /// on q only), kept by the predictor–corrector for the next step; its
     /// q is NaN until one is stored.
     factor: Box<([f64; N], Chol)>,
+    /// Where the predictor's evaluation factors M (its content is not reused).
+    scratch: Box<([f64; N], Chol)>,
 }
 
 impl IntState {
@@ -150,6 +152,7 @@ impl IntState {
             dt_last_s: 0.0,
             err_prev: 1e-4,
             factor: Box::new(([f64::NAN; N], Chol::placeholder())),
+            scratch: Box::new(([f64::NAN; N], Chol::placeholder())),
         })
     }
 
@@ -454,6 +457,22 @@ fn solve_dense(
     Some(x)
 }
 
+/// The factor of M at the start of the step: the one kept with the last
+/// accepted evaluation when it is for these q, else computed once into `made`.
+fn factor_at_start<'a>(
+    model: &Model,
+    st: &'a IntState,
+    made: &'a mut Option<Chol>,
+) -> Result<&'a Chol, ModelError> {
+    if st.factor.0 == st.q {
+        return Ok(&st.factor.1);
+    }
+    if made.is_none() {
+        *made = model.factor(&st.eval.kin);
+    }
+    made.as_ref().ok_or(ModelError::Singular { t_s: st.t })
+}
+
 /// One step of the report's predictor–corrector (Eqs. 1–4) with its
 /// accuracy test. With `linearized`, the stiff dampers acting at the start
 /// of the step (or at its predicted end) are taken implicitly by the
@@ -481,21 +500,13 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
     let mut halved = false;
     let a0 = st.eval.qdd;
     let damp0 = linearized.then(|| model.dampers(&st.eval, &st.q, &st.qd));
-    // The factor of the last accepted evaluation, if it is for these q.
-    let mut chol: Option<Chol> = (st.factor.0 == st.q).then_some(st.factor.1);
-    let (kin0, t0) = (st.eval.kin, st.t);
-    let factor = |chol: &mut Option<Chol>| -> Result<Chol, ModelError> {
-        if let Some(c) = chol {
-            return Ok(*c);
-        }
-        let c = model
-            .factor(&kin0)
-            .ok_or(ModelError::Singular { t_s: t0 })?;
-        *chol = Some(c);
-        Ok(c)
-    };
+    // The factor of the last accepted evaluation if it is for these q (it
+    // is borrowed, not copied: 1.2 KB), else made once when W needs it.
+    let mut made: Option<Chol> = None;
     let mut w = match &damp0 {
-        Some(d) if d.c.iter().any(|&c| c > 0.0) => WOp::new(&factor(&mut chol)?, d),
+        Some(d) if d.c.iter().any(|&c| c > 0.0) => {
+            WOp::new(factor_at_start(model, st, &mut made)?, d)
+        }
         _ => None,
     };
     let mut widened = false;
@@ -512,7 +523,16 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
             qdp[i] = st.qd[i] + at0[i] * h;
         }
         let t1 = st.t + h;
-        let e1 = model.eval(t1, &qp, &qdp, &st.hist, accel(t1))?;
+        // The predictor's factor goes to a scratch slot (no clearing of a
+        // fresh 1.2 KB factor at every evaluation).
+        let e1 = model.eval_factored(
+            t1,
+            &qp,
+            &qdp,
+            &st.hist,
+            accel(t1),
+            Some(&mut *st.scratch),
+        )?;
         st.stats.evals += 1;
         // A damper that engages during the step (a foot touching down, a
         // foot starting to stick) joins W, and the step is redone once.
@@ -525,7 +545,7 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
                 for k in 0..N_DAMPERS {
                     merged.c[k] = d0.c[k].max(d1.c[k]);
                 }
-                w = WOp::new(&factor(&mut chol)?, &merged);
+                w = WOp::new(factor_at_start(model, st, &mut made)?, &merged);
                 widened = true;
                 continue;
             }

@@ -41,7 +41,8 @@ impl Model {
                 0.0
             };
         }
-        let sd = self.seat_deformations(q, qd);
+        // (sin, cos) of θ_S from the evaluation at these q: the same bits.
+        let sd = self.seat_deformations_trig(q, qd, ev.kin.trig_s);
         d.seat_rows = sd.jac;
         for k in 0..3 {
             d.rows[2 + k][TS] = sd.jac[k][0];
