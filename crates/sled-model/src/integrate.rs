@@ -525,14 +525,7 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
         let t1 = st.t + h;
         // The predictor's factor goes to a scratch slot (no clearing of a
         // fresh 1.2 KB factor at every evaluation).
-        let e1 = model.eval_factored(
-            t1,
-            &qp,
-            &qdp,
-            &st.hist,
-            accel(t1),
-            Some(&mut *st.scratch),
-        )?;
+        let e1 = model.eval_factored(t1, &qp, &qdp, &st.hist, accel(t1), Some(&mut *st.scratch))?;
         st.stats.evals += 1;
         // A damper that engages during the step (a foot touching down, a
         // foot starting to stick) joins W, and the step is redone once.
