@@ -336,7 +336,7 @@ impl Chol {
     /// Factors `a` into `self` (no copy of the factor); false if `a` is not
     /// positive definite (then `self` holds garbage). Straight-line code
     /// generated from [`ROW_SPAN`] (`chol_unrolled.rs`); it computes exactly
-    /// what [`Chol::refactor_loops`] does.
+    /// what `Chol::refactor_loops` (tests) does.
     pub fn refactor(&mut self, a: &[[f64; N]; N]) -> bool {
         chol_unrolled::factor(a, &mut self.l, &mut self.inv)
     }
@@ -376,7 +376,7 @@ impl Chol {
         }
     }
 
-    /// Solves A x = b (straight-line code, the same as [`Chol::solve_loops`]).
+    /// Solves A x = b (straight-line code, the same as `Chol::solve_loops` (tests)).
     pub fn solve(&self, b: &[f64; N]) -> [f64; N] {
         chol_unrolled::solve(&self.l, &self.inv, b)
     }
