@@ -4,61 +4,23 @@
 //! only stores `true` into it, which is async-signal-safe. A second signal
 //! while the first abort is still being carried out ends the process at once
 //! (exit status 130): the sled then goes safe on its own watchdog when the
-//! host heartbeat stops, which is what the protocol guarantees.
+//! host heartbeat stops, which is what the protocol guarantees. The handlers
+//! are `sled_worker::signal`'s, the same the mock rig stops on.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicPtr, Ordering};
+use std::sync::atomic::AtomicBool;
 
-/// The flag the handler sets (a leaked `Arc`, alive for the process).
-static FLAG: AtomicPtr<AtomicBool> = AtomicPtr::new(std::ptr::null_mut());
-
-extern "C" fn on_signal(_sig: libc::c_int) {
-    let p = FLAG.load(Ordering::Acquire);
-    if p.is_null() {
-        return;
-    }
-    // SAFETY: `p` comes from `Arc::into_raw` and is never released.
-    let flag = unsafe { &*p };
-    if flag.swap(true, Ordering::AcqRel) {
-        // SAFETY: `_exit` is async-signal-safe.
-        unsafe { libc::_exit(130) };
-    }
-}
-
-/// Makes SIGINT and SIGTERM set `flag`. Returns what failed, if anything.
+/// Makes SIGINT and SIGTERM set `flag`, and a second one exit at once
+/// (`sled_worker::signal`, shared with the mock rig). Returns what failed,
+/// if anything.
 pub fn abort_on_interrupt(flag: &Arc<AtomicBool>) -> Result<(), String> {
-    let raw = Arc::into_raw(flag.clone()) as *mut AtomicBool;
-    let old = FLAG.swap(raw, Ordering::AcqRel);
-    if !old.is_null() {
-        // SAFETY: the previous pointer came from `Arc::into_raw` above; a
-        // handler racing with this swap reads the new one.
-        drop(unsafe { Arc::from_raw(old as *const AtomicBool) });
-    }
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: a zeroed sigaction with a plain handler is valid; the
-        // handler only touches atomics.
-        let rc = unsafe {
-            let mut sa: libc::sigaction = std::mem::zeroed();
-            sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
-            libc::sigemptyset(&mut sa.sa_mask);
-            // SA_RESTART keeps blocking reads (the confirmation prompt)
-            // from failing with EINTR.
-            sa.sa_flags = libc::SA_RESTART;
-            libc::sigaction(sig, &sa, std::ptr::null_mut())
-        };
-        if rc != 0 {
-            return Err(format!(
-                "installing the handler of signal {sig}: {}",
-                std::io::Error::last_os_error()
-            ));
-        }
-    }
-    Ok(())
+    sled_worker::signal::stop_on_terminate(flag, true).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::atomic::Ordering;
 
     #[test]
     fn sigint_sets_the_flag() {

@@ -16,6 +16,7 @@
 //! - [`config`]: the rig file's `[mock]` section resolved with defaults.
 //! - [`driver`]: a minimal host (frame builders and a one-shot step engine)
 //!   for the rig's own tests.
+#![forbid(unsafe_code)]
 
 pub mod channels;
 pub mod clock;

@@ -249,21 +249,14 @@ impl sled_can::sim::SimNode for SimRig {
     }
 }
 
-/// Sets `flag` on SIGINT and SIGTERM (Ctrl-C, `kill`).
-pub fn stop_on_signals() -> &'static AtomicBool {
-    static STOP: AtomicBool = AtomicBool::new(false);
-    extern "C" fn on_signal(_: libc::c_int) {
-        STOP.store(true, Ordering::Relaxed);
-    }
-    let handler = on_signal as extern "C" fn(libc::c_int);
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is
-        // async-signal-safe; `signal` is given a valid function pointer.
-        unsafe {
-            libc::signal(sig, handler as libc::sighandler_t);
-        }
-    }
-    &STOP
+/// A flag SIGINT and SIGTERM (Ctrl-C, `kill`) set, for [`StopWhen`]
+/// (`sled_worker::signal`, the same handlers the host aborts on).
+pub fn stop_on_signals() -> Result<&'static AtomicBool, Error> {
+    static STOP: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    let flag = STOP.get_or_init(|| Arc::new(AtomicBool::new(false)));
+    sled_worker::signal::stop_on_terminate(flag, false)
+        .map_err(|e| Error::Thread(e.to_string()))?;
+    Ok(flag)
 }
 
 /// A rig running in its own thread ([`spawn`]). Dropping it stops the rig

@@ -15,7 +15,12 @@
 //! A worker whose body panicked is reported by [`Worker::stop`] as
 //! [`WorkerError::Panicked`] with the panic's text, once; dropping a worker
 //! without `stop` (an error path) stops and joins it too.
+//!
+//! [`signal`]: the process's termination signals (Ctrl-C, `kill`) as a
+//! stop flag, for the host (an operator abort) and the mock rig alike.
 #![forbid(unsafe_code)]
+
+pub mod signal;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -31,6 +36,8 @@ pub enum WorkerError {
     },
     #[error("the {name} thread panicked: {message}")]
     Panicked { name: &'static str, message: String },
+    #[error("installing the handler of the termination signals: {0}")]
+    Signal(std::io::Error),
 }
 
 /// The worker's side of the stop request.

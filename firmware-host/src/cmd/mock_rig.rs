@@ -226,7 +226,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let clock = MonotonicClock;
     let t0 = clock.now();
     let mut mock = Rig::new(cfg, t0)?;
-    let stop = runner::stop_on_signals();
+    let stop = runner::stop_on_signals()?;
     let grant = sled_host::rt::apply(&sled_host::rt::RtRequest {
         fifo_priority: (args.fifo_priority > 0).then_some(args.fifo_priority),
         lock_memory: false,
