@@ -11,16 +11,30 @@
 //!
 //! The mock engineer's `[mock]` section and any later section use the same
 //! walker: write a `fn parse(table: Table, ctx: &mut Ctx) -> Option<T>`.
+//!
+//! The parts: this file ([`Ctx`], [`Table`]: the walk and its keys), `value` (reading one
+//! value: a quantity with its unit, a string, a choice, a number; range checks) and `words`
+//! (how messages name things: TOML types, suggestions, lists, numbers).
+
+mod value;
+mod words;
+
+pub use value::{
+    check_nonneg, check_positive, check_range, value_in_unit, value_quantity, value_string,
+};
+pub use words::{fmt_num, quote_list, suggest};
 
 use std::ops::Range;
 
-use sled_units::{Expected, Quantity, parse_as, parse_one_of};
+use sled_units::{Expected, Quantity, parse_one_of};
 
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
 use crate::error::Diagnostic;
 use crate::source::Source;
+use value::{value_bool, value_choice, value_integer, value_number};
+use words::type_name;
 
 /// A value with the byte span it came from.
 #[derive(Debug, Clone, PartialEq)]
@@ -104,62 +118,6 @@ pub struct Table<'a, 'i> {
     map: &'a DeTable<'i>,
     known: Vec<&'static str>,
     any_key: bool,
-}
-
-fn type_name(v: &DeValue<'_>) -> &'static str {
-    match v {
-        DeValue::String(_) => "a string",
-        DeValue::Integer(_) => "an integer",
-        DeValue::Float(_) => "a float",
-        DeValue::Boolean(_) => "a boolean",
-        DeValue::Datetime(_) => "a date-time",
-        DeValue::Array(_) => "an array",
-        DeValue::Table(_) => "a table",
-    }
-}
-
-fn levenshtein(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.chars().collect();
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.iter().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != cb);
-            cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
-        }
-        prev = cur;
-    }
-    prev[b.len()]
-}
-
-/// The known name closest to `key`, if close enough to be a typo.
-pub fn suggest<'k>(key: &str, known: &[&'k str]) -> Option<&'k str> {
-    let lower = key.to_ascii_lowercase();
-    // Ties go to the name of the nearest length, then alphabetically.
-    known
-        .iter()
-        .map(|k| {
-            (
-                levenshtein(&lower, &k.to_ascii_lowercase()),
-                k.len().abs_diff(key.len()),
-                *k,
-            )
-        })
-        .filter(|(d, _, k)| *d <= 2.max(k.len() / 4))
-        .min()
-        .map(|(_, _, k)| k)
-}
-
-/// Number of a TOML integer or float.
-fn as_f64(v: &DeValue<'_>) -> Option<f64> {
-    match v {
-        DeValue::Integer(i) => i64::from_str_radix(&i.as_str().replace('_', ""), i.radix())
-            .ok()
-            .map(|x| x as f64),
-        DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
-        _ => None,
-    }
 }
 
 impl<'a, 'i> Table<'a, 'i> {
@@ -602,327 +560,9 @@ pub fn child_table<'a, 'i>(path: String, v: &'a Spanned<DeValue<'i>>) -> Option<
     Table::child(path, v)
 }
 
-/// `` `a`, `b` or `c` ``.
-pub fn quote_list(items: &[&str]) -> String {
-    let q: Vec<String> = items.iter().map(|s| format!("`{s}`")).collect();
-    match q.len() {
-        0 => "nothing".into(),
-        1 => q[0].clone(),
-        n => format!("{} or {}", q[..n - 1].join(", "), q[n - 1]),
-    }
-}
-
-/// Reads a quantity from a value.
-pub fn value_quantity(
-    ctx: &mut Ctx<'_>,
-    field: &str,
-    v: &Spanned<DeValue<'_>>,
-    exp: &Expected,
-) -> Option<Located<f64>> {
-    match v.get_ref() {
-        DeValue::String(s) => match parse_as(s, exp) {
-            Ok(q) => Some(Located {
-                value: q.value_si(),
-                span: v.span(),
-            }),
-            Err(e) => {
-                ctx.error(&v.span(), field, e.to_string());
-                None
-            }
-        },
-        other => {
-            if let (true, Some(x)) = (exp.dimension().is_none(), as_f64(other)) {
-                return Some(Located {
-                    value: x,
-                    span: v.span(),
-                });
-            }
-            let key = field.rsplit('.').next().unwrap_or(field);
-            let unit = if exp.example().is_empty() {
-                "<unit>"
-            } else {
-                exp.example()
-            };
-            let example = match as_f64(other) {
-                Some(x) => format!("{key} = \"{x} {unit}\""),
-                None => format!("{key} = \"<number> {unit}\""),
-            };
-            ctx.error(
-                &v.span(),
-                field,
-                format!(
-                    "expected {} written as a string with its unit (e.g. `{example}`), got {}",
-                    exp.describe(),
-                    type_name(other)
-                ),
-            );
-            None
-        }
-    }
-}
-
-/// Reads a value in `unit` (exact when written in that unit; see
-/// [`sled_units::parse_in`]); TOML numbers only where `unit` is a pure number.
-pub fn value_in_unit(
-    ctx: &mut Ctx<'_>,
-    field: &str,
-    v: &Spanned<DeValue<'_>>,
-    unit: &str,
-    exp: &Expected,
-) -> Option<Located<f64>> {
-    match v.get_ref() {
-        DeValue::String(s) => match sled_units::parse_in(s, unit) {
-            Ok(x) => Some(Located {
-                value: x,
-                span: v.span(),
-            }),
-            Err(e) => {
-                ctx.error(&v.span(), field, e.to_string());
-                None
-            }
-        },
-        _ => value_quantity(ctx, field, v, exp),
-    }
-}
-
-/// Reads a string from a value.
-pub fn value_string(
-    ctx: &mut Ctx<'_>,
-    field: &str,
-    v: &Spanned<DeValue<'_>>,
-) -> Option<Located<String>> {
-    match v.get_ref() {
-        DeValue::String(s) => Some(Located {
-            value: s.to_string(),
-            span: v.span(),
-        }),
-        other => {
-            ctx.error(
-                &v.span(),
-                field,
-                format!("expected a string, got {}", type_name(other)),
-            );
-            None
-        }
-    }
-}
-
-fn value_choice(
-    ctx: &mut Ctx<'_>,
-    field: &str,
-    v: &Spanned<DeValue<'_>>,
-    options: &[&str],
-) -> Option<Located<String>> {
-    let s = value_string(ctx, field, v)?;
-    if options.contains(&s.value.as_str()) {
-        return Some(s);
-    }
-    let hint = match suggest(&s.value, options) {
-        Some(x) => format!(" (did you mean `{x}`?)"),
-        None => String::new(),
-    };
-    ctx.error(
-        &v.span(),
-        field,
-        format!(
-            "expected one of {}, got `{}`{hint}",
-            quote_list(options),
-            s.value
-        ),
-    );
-    None
-}
-
-fn value_bool(ctx: &mut Ctx<'_>, field: &str, v: &Spanned<DeValue<'_>>) -> Option<Located<bool>> {
-    match v.get_ref() {
-        DeValue::Boolean(b) => Some(Located {
-            value: *b,
-            span: v.span(),
-        }),
-        other => {
-            ctx.error(
-                &v.span(),
-                field,
-                format!("expected true or false, got {}", type_name(other)),
-            );
-            None
-        }
-    }
-}
-
-fn value_integer(
-    ctx: &mut Ctx<'_>,
-    field: &str,
-    v: &Spanned<DeValue<'_>>,
-    min: i64,
-    max: i64,
-) -> Option<Located<i64>> {
-    let n = match v.get_ref() {
-        DeValue::Integer(i) => i64::from_str_radix(&i.as_str().replace('_', ""), i.radix()).ok(),
-        _ => None,
-    };
-    match n {
-        Some(n) if (min..=max).contains(&n) => Some(Located {
-            value: n,
-            span: v.span(),
-        }),
-        Some(n) => {
-            ctx.error(
-                &v.span(),
-                field,
-                format!("{n} is out of range: expected an integer from {min} to {max}"),
-            );
-            None
-        }
-        None => {
-            ctx.error(
-                &v.span(),
-                field,
-                format!(
-                    "expected an integer from {min} to {max}, got {}",
-                    type_name(v.get_ref())
-                ),
-            );
-            None
-        }
-    }
-}
-
-fn value_number(ctx: &mut Ctx<'_>, field: &str, v: &Spanned<DeValue<'_>>) -> Option<Located<f64>> {
-    match v.get_ref() {
-        DeValue::String(s) => match parse_as(s, &Expected::dim(sled_units::Dimension::NONE)) {
-            Ok(q) => Some(Located {
-                value: q.value_si(),
-                span: v.span(),
-            }),
-            Err(e) => {
-                ctx.error(&v.span(), field, e.to_string());
-                None
-            }
-        },
-        other => match as_f64(other) {
-            Some(x) if x.is_finite() => Some(Located {
-                value: x,
-                span: v.span(),
-            }),
-            _ => {
-                ctx.error(
-                    &v.span(),
-                    field,
-                    format!("expected a number, got {}", type_name(other)),
-                );
-                None
-            }
-        },
-    }
-}
-
-/// Checks `lo ≤ value ≤ hi` (SI), reporting with the value shown in `unit`.
-pub fn check_range(
-    ctx: &mut Ctx<'_>,
-    field: &str,
-    v: &Located<f64>,
-    lo: f64,
-    hi: f64,
-    unit: &str,
-    why: &str,
-) -> bool {
-    if v.value >= lo && v.value <= hi {
-        return true;
-    }
-    let show = |x: f64| -> String {
-        match sled_units::Unit::parse(unit) {
-            Ok(u) if !unit.is_empty() => format!("{} {unit}", fmt_num(u.from_si(x))),
-            _ => fmt_num(x),
-        }
-    };
-    ctx.error(
-        &v.span,
-        field,
-        format!(
-            "{} is out of range: expected {} to {}{}",
-            show(v.value),
-            show(lo),
-            show(hi),
-            if why.is_empty() {
-                String::new()
-            } else {
-                format!(" ({why})")
-            }
-        ),
-    );
-    false
-}
-
-/// Checks `value ≥ 0`.
-pub fn check_nonneg(ctx: &mut Ctx<'_>, field: &str, v: &Located<f64>, unit: &str) -> bool {
-    if v.value >= 0.0 {
-        return true;
-    }
-    let shown = match sled_units::Unit::parse(unit) {
-        Ok(u) if !unit.is_empty() => format!("{} {unit}", fmt_num(u.from_si(v.value))),
-        _ => fmt_num(v.value),
-    };
-    ctx.error(
-        &v.span,
-        field,
-        format!("{shown} is out of range: must not be negative"),
-    );
-    false
-}
-
-/// Checks `value > 0`.
-pub fn check_positive(ctx: &mut Ctx<'_>, field: &str, v: &Located<f64>, unit: &str) -> bool {
-    if v.value > 0.0 && v.value.is_finite() {
-        return true;
-    }
-    let shown = match sled_units::Unit::parse(unit) {
-        Ok(u) if !unit.is_empty() => format!("{} {unit}", fmt_num(u.from_si(v.value))),
-        _ => fmt_num(v.value),
-    };
-    ctx.error(
-        &v.span,
-        field,
-        format!("{shown} is out of range: must be > 0"),
-    );
-    false
-}
-
-/// A number for messages: up to 6 significant digits, no trailing zeros.
-pub fn fmt_num(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    let mag = x.abs().log10().floor() as i32;
-    let decimals = (5 - mag).clamp(0, 9) as usize;
-    let s = format!("{x:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn suggestions() {
-        assert_eq!(
-            suggest("strok", &["stroke", "max_velocity"]),
-            Some("stroke")
-        );
-        assert_eq!(suggest("Stroke", &["stroke"]), Some("stroke"));
-        assert_eq!(suggest("zzz", &["stroke"]), None);
-    }
-
-    #[test]
-    fn numbers_for_messages() {
-        assert_eq!(fmt_num(0.2), "0.2");
-        assert_eq!(fmt_num(5660.0), "5660");
-        assert_eq!(fmt_num(1.0 / 3.0), "0.333333");
-    }
 
     #[test]
     fn walks_and_reports_everything() {
