@@ -30,7 +30,7 @@
 //! ```
 //!
 //! Adding a section: give it a module with `fn parse(Table, &mut Ctx) ->
-//! Option<T>`, call it from [`parse`] and add the key to the root's known
+//! Option<T>`, call it from `read::parse` and add the key to the root's known
 //! keys by reading it there.
 //!
 //! This file holds what a rig is (the types); `read` reads one from its TOML.

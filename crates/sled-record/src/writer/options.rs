@@ -109,7 +109,7 @@ pub struct Status {
     pub in_memory: Option<String>,
 }
 
-/// What [`Recorder::finish`] hands back.
+/// What [`Recorder::finish`](super::Recorder::finish) hands back.
 #[derive(Clone, Debug)]
 pub struct FinishedRecord {
     /// The finished file, `<dir>/<test-id>.mcap`.
