@@ -16,6 +16,8 @@ pub mod atlas;
 pub mod error;
 pub mod export;
 pub mod figures;
+// Test fixture only: built with the `test-fixtures` feature (dev-dependencies turn it on).
+#[cfg(feature = "test-fixtures")]
 #[doc(hidden)]
 pub mod fixture;
 pub mod html;
