@@ -16,9 +16,11 @@
 //! unwraps them around the time the estimator predicts for the frame's
 //! receive time, so any gap shorter than ±8 s is resolved.
 //!
-//! [`sim`] simulates drifting node clocks with jittery captures and host
+//! `sim` simulates drifting node clocks with jittery captures and host
 //! stamps, lost replies and outliers; the tests and the accuracy bench
 //! (`cargo run -p sled-protocol --release --example timesync_error`) use it.
+//! It is built only with the `test-fixtures` feature, which the crate's own
+//! dev-dependency turns on.
 
 use std::collections::VecDeque;
 
@@ -373,6 +375,8 @@ impl NodeClock {
     }
 }
 
+// Test fixture only: built with the `test-fixtures` feature (dev-dependencies turn it on).
+#[cfg(feature = "test-fixtures")]
 pub mod sim {
     //! A deterministic simulation of the sync scheme: node clocks with an
     //! initial offset, a rate error and a random-walk wander; node capture
