@@ -14,7 +14,15 @@
 //! sample-block frames), 10 rows of 10 DAQ channels (10 channels × 10 kHz), a setpoint row,
 //! a kinematics row, a loop-timing row, a lockstep simulator row. Part 2 also runs the DAQ
 //! channels one topic per channel (one message per sample) to show what grouping buys.
-//! Set `SLED_BENCH_SECONDS` to change the length of each paced run (default 3 s).
+//! 4. a crash DAQ paced in real time (issue 14, goal 4): 256 channels at 20 kHz (5.12 M
+//!    samples/s) in 16 groups of 16, one row per group per sample time, with the raw CAN FD
+//!    frames that carry them (16 buses, one per group; each 64-byte frame two sample times of
+//!    16 channels of 16-bit counts): 320 000 rows and 160 000 frames a second, pushed in 1 ms
+//!    batches from one producer thread, as a receive thread would: writer CPU share, losses,
+//!    worst queue fill.
+//!
+//! Set `SLED_BENCH_SECONDS` to change the length of each paced run (default 3 s), and
+//! `SLED_BENCH_ONLY=daq` to run part 4 alone.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
@@ -377,6 +385,148 @@ fn mix_paced(dir: &Path, id: &str, rate: u64, seconds: f64) {
     );
 }
 
+/// The crash DAQ of part 4.
+const DAQ_CHANNELS: usize = 256;
+const DAQ_RATE_HZ: u64 = 20_000;
+const DAQ_GROUP: usize = MAX_GROUP_WIDTH;
+const DAQ_GROUPS: usize = DAQ_CHANNELS / DAQ_GROUP;
+
+/// `seconds` of a 256-channel, 20 kHz crash DAQ in real time: every millisecond, 20 sample
+/// times of 16 group rows and 10 frames on each of the 16 buses, pushed by one producer
+/// (drop on full, as the host's receive thread), paced by absolute 1 ms deadlines.
+fn crash_daq_run(dir: &Path, id: &str, compression: Compression, seconds: f64, paced: bool) {
+    let mut rec = Recorder::create(dir, &spec(id), options(compression)).unwrap();
+    let mut groups = Vec::new();
+    let mut buses = Vec::new();
+    for g in 0..DAQ_GROUPS {
+        let signals: Vec<Signal> = (0..DAQ_GROUP)
+            .map(|k| {
+                let (name, unit) = match (g * DAQ_GROUP + k) % 4 {
+                    0 => ("accel", "g"),
+                    1 => ("force", "N"),
+                    2 => ("moment", "N*m"),
+                    _ => ("disp", "mm"),
+                };
+                Signal::new(format!("{name}_{:03}", g * DAQ_GROUP + k), unit)
+            })
+            .collect();
+        groups.push(
+            rec.add_group(SignalKind::Measured, &format!("daq{g:02}"), &signals)
+                .unwrap(),
+        );
+        buses.push(rec.add_can_bus(&format!("daq{g:02}")).unwrap());
+    }
+    // Unpaced, the producer waits for room: nothing is lost, the writer is the bottleneck, and
+    // its CPU per second of data is the share of a core it needs in real time, whatever the
+    // machine's load; paced, as the host runs, drop on full.
+    let mut rx = if paced {
+        rec.producer("can-rx").unwrap()
+    } else {
+        rec.producer_with("can-rx", 1 << 16, Backpressure::Wait)
+            .unwrap()
+    };
+    let mut rng = Rng(0x5eed);
+    let samples_per_ms = DAQ_RATE_HZ / 1000;
+    let dt_ns = 1_000_000_000 / DAQ_RATE_HZ;
+    // Engineering units per ADC count, per channel (as a DAQ's calibration would give).
+    let scale: Vec<f64> = (0..DAQ_CHANNELS)
+        .map(|c| 0.001 + 0.000_37 * c as f64)
+        .collect();
+    let ticks = (seconds * 1000.0) as u64;
+    let cpu0 = thread_cpu_s(&format!("rec-{id}"));
+    let start = Instant::now();
+    let (mut frames, mut rows) = (0u64, 0u64);
+    let mut late_ticks = 0;
+    let mut counts = [[0i16; DAQ_GROUP]; DAQ_GROUPS];
+    let mut frame_data = [[0u8; 64]; DAQ_GROUPS];
+    for ms in 0..ticks {
+        let deadline = start + Duration::from_millis(ms);
+        let now = Instant::now();
+        if paced {
+            if deadline > now {
+                thread::sleep(deadline - now);
+            } else if now - deadline > Duration::from_millis(2) {
+                late_ticks += 1;
+            }
+        }
+        for s in 0..samples_per_ms {
+            let n = ms * samples_per_ms + s;
+            let t = ORIGIN_NS + n * dt_ns;
+            let phase = n as f64 / DAQ_RATE_HZ as f64;
+            for (g, group) in groups.iter().enumerate() {
+                let mut row = [0.0; DAQ_GROUP];
+                for (k, v) in row.iter_mut().enumerate() {
+                    let c = g * DAQ_GROUP + k;
+                    let count = (8000.0 * (phase * (3.0 + c as f64 * 0.1)).sin()
+                        + 30.0 * rng.noise()) as i16;
+                    counts[g][k] = count;
+                    *v = f64::from(count) * scale[c];
+                }
+                // The frame carrying two sample times goes out once the second is in it.
+                let half = (n % 2) as usize * 32;
+                for (k, c) in counts[g].iter().enumerate() {
+                    frame_data[g][half + 2 * k..half + 2 * k + 2].copy_from_slice(&c.to_le_bytes());
+                }
+                if n % 2 == 1 {
+                    let f = CanFrame::new(
+                        0x400 + g as u32,
+                        FrameFlags::FD | FrameFlags::BRS,
+                        &frame_data[g],
+                        t + 5_000,
+                    );
+                    let _ = rx.push_frame(buses[g], t + 5_000, &f);
+                    frames += 1;
+                }
+                let _ = rx.push_row(*group, t, &row);
+                rows += 1;
+            }
+        }
+    }
+    if !paced {
+        rec.flush().unwrap();
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let cpu = thread_cpu_s(&format!("rec-{id}"))
+        .zip(cpu0)
+        .map(|(b, a)| b - a);
+    let done = rec.finish(Outcome::Completed).unwrap();
+    let _ = std::fs::remove_file(&done.path);
+    let data_s = ticks as f64 / 1000.0;
+    if !paced {
+        println!(
+            "  unpaced, {compression:?}: {:.1} s of DAQ data in {wall:.2} s; writer CPU {} per s of data, {:.1} MB per s of data, lost {}",
+            data_s,
+            cpu.map_or("n/a".into(), |c| format!(
+                "{:.3} s ({:.0} % of a core)",
+                c / data_s,
+                100.0 * c / data_s
+            )),
+            done.bytes as f64 / data_s / 1e6,
+            done.lost_messages,
+        );
+        return;
+    }
+    let fill = done
+        .queues
+        .iter()
+        .map(|q| format!("{}/{}", q.worst_fill, q.capacity))
+        .collect::<Vec<_>>()
+        .join(", ");
+    println!(
+        "  {compression:?}: {:>8.0} samples/s, {:>7.0} rows/s, {:>7.0} frames/s, {:>6.1} MB/s to disk, writer CPU {}, lost {} of {}, worst queue fill {fill} (producer ticks > 2 ms late: {late_ticks})",
+        rows as f64 * DAQ_GROUP as f64 / wall,
+        rows as f64 / wall,
+        frames as f64 / wall,
+        done.bytes as f64 / wall / 1e6,
+        cpu.map_or("n/a".into(), |c| format!(
+            "{:.1} % of a core",
+            100.0 * c / wall
+        )),
+        done.lost_messages,
+        rows + frames,
+    );
+}
+
 fn main() {
     // cargo bench passes --bench; nothing to parse.
     let dir = tempfile::tempdir().unwrap();
@@ -389,6 +539,10 @@ fn main() {
         thread::available_parallelism().map_or(0, |n| n.get())
     );
 
+    if std::env::var("SLED_BENCH_ONLY").is_ok_and(|v| v == "daq") {
+        crash_daq(dir.path(), seconds);
+        return;
+    }
     println!("1. raw CAN frames (half FD 64-byte sample blocks, half classic 8-byte), unpaced:");
     let n = 1_000_000;
     // Warm up (page cache, allocator, CPU clock) before the baseline.
@@ -439,4 +593,26 @@ fn main() {
     println!("3. example rig mix paced in real time, drop-on-full queues of 65536 items:");
     mix_paced(dir.path(), "p1", 1, seconds);
     mix_paced(dir.path(), "p10", 10, seconds);
+    crash_daq(dir.path(), seconds);
+}
+
+fn crash_daq(dir: &Path, seconds: f64) {
+    println!(
+        "4. crash DAQ paced in real time: {DAQ_CHANNELS} channels at {} kHz in {DAQ_GROUPS} groups, with their CAN FD frames, {seconds:.1} s:",
+        DAQ_RATE_HZ / 1000
+    );
+    for (label, compression) in [
+        ("zstd1", Compression::Zstd { level: 1 }),
+        ("lz4", Compression::Lz4),
+        ("none", Compression::None),
+    ] {
+        crash_daq_run(dir, &format!("daq-u-{label}"), compression, 1.0, false);
+    }
+    crash_daq_run(
+        dir,
+        "daq-p-zstd1",
+        Compression::Zstd { level: 1 },
+        seconds,
+        true,
+    );
 }
