@@ -122,7 +122,7 @@ mod tests {
         assert_eq!(text.matches("No space left on device").count(), 1, "{text}");
 
         let e = HostError::from(sled_worker::WorkerError::Start {
-            name: "sled-control",
+            name: "sled-control".into(),
             cause: std::io::Error::from_raw_os_error(11),
         });
         let text = chain_text(&e);

@@ -30,12 +30,9 @@ use std::thread::JoinHandle;
 #[derive(Debug, thiserror::Error)]
 pub enum WorkerError {
     #[error("starting the {name} thread: {cause}")]
-    Start {
-        name: &'static str,
-        cause: std::io::Error,
-    },
+    Start { name: String, cause: std::io::Error },
     #[error("the {name} thread panicked: {message}")]
-    Panicked { name: &'static str, message: String },
+    Panicked { name: String, message: String },
     #[error("installing the handler of the termination signals: {0}")]
     Signal(std::io::Error),
 }
@@ -60,7 +57,7 @@ impl Stop {
 /// A named thread running one engine, with its stop request.
 #[derive(Debug)]
 pub struct Worker<T> {
-    name: &'static str,
+    name: String,
     stop: Arc<AtomicBool>,
     handle: Option<JoinHandle<T>>,
 }
@@ -68,15 +65,19 @@ pub struct Worker<T> {
 impl<T: Send + 'static> Worker<T> {
     /// Starts `body` on a thread named `name`; the body gets its [`Stop`].
     pub fn spawn(
-        name: &'static str,
+        name: impl Into<String>,
         body: impl FnOnce(Stop) -> T + Send + 'static,
     ) -> Result<Worker<T>, WorkerError> {
+        let name = name.into();
         let stop = Arc::new(AtomicBool::new(false));
         let theirs = Stop(Arc::clone(&stop));
         let handle = std::thread::Builder::new()
-            .name(name.into())
+            .name(name.clone())
             .spawn(move || body(theirs))
-            .map_err(|cause| WorkerError::Start { name, cause })?;
+            .map_err(|cause| WorkerError::Start {
+                name: name.clone(),
+                cause,
+            })?;
         Ok(Worker {
             name,
             stop,
@@ -87,8 +88,8 @@ impl<T: Send + 'static> Worker<T> {
 
 impl<T> Worker<T> {
     /// The thread's name.
-    pub fn name(&self) -> &'static str {
-        self.name
+    pub fn name(&self) -> &str {
+        &self.name
     }
 
     /// Asks the worker to stop; returns at once.
@@ -114,7 +115,7 @@ impl<T> Worker<T> {
     }
 
     fn join_inner(&mut self) -> Result<T, WorkerError> {
-        let name = self.name;
+        let name = self.name.clone();
         let Some(h) = self.handle.take() else {
             return Err(WorkerError::Panicked {
                 name,

@@ -41,7 +41,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex, OnceLock};
-use std::thread::JoinHandle;
 
 use mcap::records::Metadata;
 use mcap::write::NoSeek;
@@ -53,6 +52,7 @@ use crate::names::{self, *};
 use crate::queue::*;
 use crate::types::*;
 use sink::Sink;
+use sled_worker::{Worker, WorkerError};
 use sync::Syncer;
 use thread::{ChunkState, DRAIN_BATCH, WriterState};
 
@@ -97,7 +97,7 @@ pub struct Recorder {
     control: mpsc::Sender<Control>,
     closed: Arc<AtomicBool>,
     status: Arc<Mutex<Status>>,
-    thread: Option<JoinHandle<Result<FinishedRecord>>>,
+    thread: Option<Worker<Result<FinishedRecord>>>,
     topic_names: HashSet<String>,
     signal_names: HashSet<(SignalKind, String)>,
     next_topic: u16,
@@ -361,10 +361,20 @@ impl Recorder {
         if state.options.sync_chunks {
             state.syncer = Some(Syncer::start(&partial, state.sync_file.take())?);
         }
-        let thread = std::thread::Builder::new()
-            .name(format!("rec-{}", spec.test_id))
-            .spawn(move || state.run(control_rx))
-            .map_err(|e| RecordError::io(&partial, "starting the writer thread", e))?;
+        // The writer's stop is its `Finish` message (it carries the
+        // outcome the file is closed with), or its control channel gone.
+        let thread = Worker::spawn(format!("rec-{}", spec.test_id), move |_stop| {
+            state.run(control_rx)
+        })
+        .map_err(|e| match e {
+            WorkerError::Start { cause, .. } => {
+                RecordError::io(&partial, "starting the writer thread", cause)
+            }
+            other => RecordError::Writer {
+                path: partial.clone(),
+                detail: other.to_string(),
+            },
+        })?;
         rec.thread = Some(thread);
         Ok(rec)
     }
@@ -661,9 +671,9 @@ impl Recorder {
         let _ = self.control.send(Control::Finish(outcome));
         match thread.join() {
             Ok(result) => result,
-            Err(_) => Err(RecordError::Writer {
+            Err(e) => Err(RecordError::Writer {
                 path: self.partial.clone(),
-                detail: "the writer thread panicked; the partial file is left for recovery".into(),
+                detail: format!("{e}; the partial file is left for recovery"),
             }),
         }
     }
