@@ -85,6 +85,10 @@ enum Control {
     Finish(Outcome),
 }
 
+/// The target of the writer's `tracing` events: the module it was before the writer was split
+/// into files, so `SLEDCTL_LOG=sled_record::writer=debug` and the lines users see stay the same.
+const LOG_TARGET: &str = "sled_record::writer";
+
 static NEXT_RECORDER: AtomicU32 = AtomicU32::new(1);
 
 /// The owner's handle on one record being written. Register topics and make producers

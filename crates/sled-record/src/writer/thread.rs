@@ -12,6 +12,7 @@ use std::time::Instant;
 
 use mcap::records::MessageHeader;
 
+use super::LOG_TARGET;
 use super::sink::McapWriter;
 use super::sync::Syncer;
 use super::{
@@ -447,6 +448,7 @@ impl WriterState {
             self.chunk.open = false;
             self.chunks_closed += 1;
             tracing::debug!(
+                target: LOG_TARGET,
                 record = %path.display(),
                 chunks = self.chunks_closed,
                 messages = self.messages,
@@ -471,7 +473,7 @@ impl WriterState {
         if st.in_memory.is_none()
             && let Some(why) = self.file_failed.get()
         {
-            tracing::info!(record = %self.path.display(), %why, "writing the record failed: kept in memory");
+            tracing::info!(target: LOG_TARGET, record = %self.path.display(), %why, "writing the record failed: kept in memory");
             st.in_memory = Some(match &self.options.fallback_dir {
                 Some(dir) => format!(
                     "writing {} failed ({why}); the record is kept in memory (up to {}) and will be written to {} when it closes",
