@@ -12,6 +12,7 @@ pub mod error;
 pub mod floor;
 pub mod head_impact;
 pub mod load_limiter;
+pub mod tools;
 
 pub use error::DesignError;
 

@@ -7,12 +7,14 @@
 //! * [`sim`] rebuilds the simulator's set-up and re-runs the lockstep
 //!   simulation; [`replay`] re-scores a shot against it.
 //! * [`export`] writes CSV per channel and ISO/TS 13499 (ISO-MME) folders.
-//! * [`plot`] is the generic chart API; [`atlas`] the Chapter 2 atlas.
+//! * [`plot`] is the generic chart API; [`atlas`] the Chapter 2 atlas;
+//!   [`design_plot`] the design tools' plots.
 //!
 //! The host's `sledctl demo` calls [`report_file`] on its own record.
 
 pub mod analysis;
 pub mod atlas;
+pub mod design_plot;
 pub mod error;
 pub mod export;
 pub mod figures;

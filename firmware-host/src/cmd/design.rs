@@ -13,15 +13,17 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use serde::Serialize;
 use sled_design::floor;
-use sled_design::head_impact::{
-    self, Cushion, FoamCurve, Governing, Head, HeadShape, ImpactModel, ImpactSettings,
-    ImpactSummary, RiseShape, ToleranceCurve, ToleranceLine, curves,
+use sled_design::head_impact::{HeadShape, RiseShape, ToleranceLine, curves};
+use sled_design::load_limiter::{LoadLimiterInput, TABLE_IV};
+use sled_design::tools::{
+    self, Curve, FoamChoice, HeadImpactSetup, Impact, Limit, LoadLimiterReport, SetupRequest,
+    ToleranceChoice,
 };
-use sled_design::load_limiter::{self, LoadLimiterInput, TABLE_IV};
-use sled_report::plot::{LineChart, Series};
+use sled_report::design_plot;
+use sled_report::plot::LineChart;
 use sled_units::{Dimension, Expected, STANDARD_GRAVITY_MPS2, UnitError};
 
-use super::common::{self, outln};
+use super::common;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -242,17 +244,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
 }
 
-// ---------------------------------------------------------------- load limiter
-
-#[derive(Serialize)]
-struct LoadLimiterReport {
-    input: LoadLimiterInput,
-    terms: load_limiter::LoadLimiterTerms,
-    table_iv_case: Option<load_limiter::TableIvCase>,
-}
-
 fn load_limiter_cmd(a: LoadLimiterArgs) -> anyhow::Result<ExitCode> {
-    let mut out = String::new();
     let base = a.case.map(|c| TABLE_IV[usize::from(c) - 1]);
     let pick = |flag: &str, given: Option<f64>, from_case: Option<f64>| -> anyhow::Result<f64> {
         given
@@ -270,128 +262,15 @@ fn load_limiter_cmd(a: LoadLimiterArgs) -> anyhow::Result<ExitCode> {
         syp_psi: pick("Syp", a.syp, base.map(|b| b.input.syp_psi))?,
         b_in: pick("b", a.b, base.map(|b| b.input.b_in))?,
     };
-    let terms = load_limiter::load_limiter(&input).context("Eq. 67 load limiter")?;
-    if a.json {
-        let report = LoadLimiterReport {
-            input,
-            terms,
-            table_iv_case: base,
-        };
-        outln!(out, "{}", serde_json::to_string_pretty(&report)?);
-        return finish(&out);
-    }
-    let i = input;
-    outln!(out, "Load limiter, Eq. 67 (Chapter 3, Figure 128)");
-    outln!(
-        out,
-        "  inputs: n = {}, mu = {}, d = {} in, c = {} in, t = {} in, r = {} in, E = {} psi, Syp = {} psi, b = {} in",
-        i.n,
-        i.mu,
-        i.d_in,
-        i.c_in,
-        i.t_in,
-        i.r_in,
-        i.e_psi,
-        i.syp_psi,
-        i.b_in
-    );
-    let t = terms;
-    let rows: [(&str, f64, &str); 12] = [
-        ("I      = b t^3 / 12", t.i_in4, "in^4"),
-        ("P_yp   = 8 I S / (c t)", t.p_yp_lb, "lb"),
-        ("d_yp   = P_yp c^3 / (24 E I)", t.d_yp_in, "in"),
-        ("E_r    = 3 Syp (2r + t) / (2t)", t.e_r_psi, "psi"),
-        ("P_lim  = 4 E_r I / (c (r + t/2))", t.p_lim_lb, "lb"),
-        ("d_lim  = P_lim c^3 / (24 E_r I)", t.d_lim_in, "in"),
-        ("d / d_lim", t.d_over_d_lim, ""),
-        (
-            "P_max  = 0.9 (d/d_lim)(P_lim - P_yp) + P_yp",
-            t.p_max_lb,
-            "lb",
-        ),
-        (
-            "F_b    = (2n/c) ((P_max + P_yp)/2) ((d - d_yp)/2)",
-            t.f_b_lb,
-            "lb",
-        ),
-        ("sin θ  = d / sqrt(c^2 + d^2)", t.slope_sin, ""),
-        ("1 - n mu d / sqrt(c^2 + d^2)", t.friction_denominator, ""),
-        (
-            "F_LL   = F_b / (1 - n mu d / sqrt(c^2 + d^2))",
-            t.f_ll_lb,
-            "lb",
-        ),
-    ];
-    for (name, value, unit) in rows {
-        outln!(out, "  {name:<50} {:>14} {unit}", significant(value));
-    }
-    if let Some(case) = base {
-        let changed = if input == case.input {
-            ""
-        } else {
-            " (some inputs changed from the table's)"
-        };
-        outln!(
-            out,
-            "  Table IV case {}: calculated {} lb, measured {} lb; ours {:.0} lb, {:+.1} % of calculated{changed}",
-            case.case,
-            case.calculated_lb,
-            case.measured_lb,
-            t.f_ll_lb,
-            100.0 * (t.f_ll_lb / case.calculated_lb - 1.0)
-        );
-    }
-    finish(&out)
+    let report = LoadLimiterReport::compute(input, base)?;
+    finish(&report, a.json, LoadLimiterReport::text)
 }
-
-/// Six significant digits, in exponent form for small numbers.
-fn significant(v: f64) -> String {
-    if v != 0.0 && v.abs() < 0.01 {
-        format!("{v:.5e}")
-    } else {
-        format!("{v:.6}")
-    }
-}
-
-// ---------------------------------------------------------------- floor
 
 fn floor_cmd(a: FloorArgs) -> anyhow::Result<ExitCode> {
-    let mut out = String::new();
     match a.mode {
         FloorMode::Bulge { rise, span, json } => {
             let b = floor::bulge(rise, span).context("floor bulge (Eqs. 68-70)")?;
-            if json {
-                outln!(out, "{}", serde_json::to_string_pretty(&b)?);
-            } else {
-                outln!(
-                    out,
-                    "Floor bulge (Eqs. 68-72): rise {} in between tie-downs {} in apart",
-                    b.rise_in,
-                    b.span_in
-                );
-                outln!(
-                    out,
-                    "  delta_B / d                     {:.5}",
-                    b.rise_over_span
-                );
-                outln!(
-                    out,
-                    "  psi, Eq. 68 exact               {:.5} rad = {:.2} deg",
-                    b.psi_exact_rad,
-                    b.psi_exact_deg
-                );
-                outln!(
-                    out,
-                    "  psi, Eq. 70 small angle 4 dB/d  {:.5} rad = {:.2} deg",
-                    b.psi_small_angle_rad,
-                    b.psi_small_angle_deg
-                );
-                outln!(
-                    out,
-                    "  arc radius rho                  {:.3} in",
-                    b.arc_radius_in
-                );
-            }
+            finish(&b, json, tools::bulge_text)
         }
         FloorMode::Warp {
             k,
@@ -408,448 +287,100 @@ fn floor_cmd(a: FloorArgs) -> anyhow::Result<ExitCode> {
                 (None, None) => bail!("give --beta or --corner"),
             };
             let w = floor::warp(k, beta, d).context("floor warping (Eqs. 73-77)")?;
-            if json {
-                outln!(out, "{}", serde_json::to_string_pretty(&w)?);
-            } else {
-                outln!(
-                    out,
-                    "Floor warping (Eqs. 73-77): K = {} in*lb/rad, beta = {} rad, d = {} in",
-                    w.rigidity_in_lb_per_rad,
-                    w.twist_rad,
-                    w.leg_spacing_in
-                );
-                outln!(out, "  T = K beta   {:.1} in*lb", w.torque_in_lb);
-                outln!(out, "  F = T / d    {:.1} lb", w.leg_force_lb);
-            }
+            finish(&w, json, tools::warp_text)
         }
     }
-    finish(&out)
-}
-
-// ---------------------------------------------------------------- head impact
-
-#[derive(Serialize)]
-struct HeadImpactSetup {
-    foam: FoamCurve,
-    foam_number: Option<u32>,
-    thickness_in: Option<f64>,
-    head: Head,
-    settings: ImpactSettings,
 }
 
 fn head_impact_cmd(a: HeadImpactArgs) -> anyhow::Result<ExitCode> {
-    let mut out = String::new();
-    let rise = match a.rise {
-        Rise::Linear => RiseShape::Linear,
-        Rise::Parabolic => RiseShape::Parabolic,
+    let foam = match (a.yield_stress, a.max_stress) {
+        (Some(yield_stress_psi), Some(max_stress_psi)) => FoamChoice::Parameters {
+            yield_stress_psi,
+            max_stress_psi,
+            strain_a: a.strain_a,
+            strain_c: a.strain_c,
+            strain_b: a.strain_b,
+        },
+        _ => FoamChoice::TableVii(a.foam),
     };
-    let (foam, foam_number) = match (a.foam, a.yield_stress, a.max_stress) {
-        (_, Some(sy), Some(sb)) => (
-            FoamCurve::new(sy, sb, a.strain_a, a.strain_c, a.strain_b, rise)
-                .context("foam parameters")?,
-            None,
-        ),
-        (number, _, _) => {
-            let n = number.unwrap_or(3);
-            let f = FoamCurve::table_vii(n).context("--foam")?;
-            (FoamCurve { rise, ..f }, Some(n))
-        }
-    };
-    let shape = match (a.head_semi_axes, a.head_radius) {
-        (Some(s), _) => s,
-        (None, Some(r)) => HeadShape::sphere(r).context("--head-radius")?,
-        (None, None) => HeadShape::DEFAULT,
-    };
-    let head = Head::new(a.head_weight, a.k, shape).context("head")?;
-    let tolerance = match a.tolerance_factor {
-        Some(f) => ToleranceCurve::with_factor(f).context("--tolerance-factor")?,
-        None => ToleranceCurve::from_line(match a.tolerance {
-            Tolerance::ReportLower => ToleranceLine::ReportLower,
-            Tolerance::WayneState => ToleranceLine::WayneState,
-            Tolerance::TriangleHalf => ToleranceLine::TriangleHalf,
-            Tolerance::TriangleEqualSeverity => ToleranceLine::TriangleEqualSeverity,
-        }),
-    };
-    let settings = ImpactSettings {
-        step_s: a.step,
-        strain_limit: a.strain_limit,
-        tolerance,
-    };
-    settings.validate().context("settings")?;
-    let setup = HeadImpactSetup {
+    let setup = HeadImpactSetup::new(&SetupRequest {
         foam,
-        foam_number,
+        rise: match a.rise {
+            Rise::Linear => RiseShape::Linear,
+            Rise::Parabolic => RiseShape::Parabolic,
+        },
         thickness_in: a.thickness,
-        head,
-        settings,
-    };
-    let foam_name = match foam_number {
-        Some(n) => format!("foam {n}"),
-        None => format!("foam S_y {} psi", foam.yield_stress_psi),
-    };
-
+        k: a.k,
+        head_weight_lb: a.head_weight,
+        head_semi_axes: a.head_semi_axes,
+        head_radius_in: a.head_radius,
+        tolerance: match a.tolerance_factor {
+            Some(f) => ToleranceChoice::Factor(f),
+            None => ToleranceChoice::Line(match a.tolerance {
+                Tolerance::ReportLower => ToleranceLine::ReportLower,
+                Tolerance::WayneState => ToleranceLine::WayneState,
+                Tolerance::TriangleHalf => ToleranceLine::TriangleHalf,
+                Tolerance::TriangleEqualSeverity => ToleranceLine::TriangleEqualSeverity,
+            }),
+        },
+        strain_limit: a.strain_limit,
+        step_s: a.step,
+    })?;
+    let plot = a.plot.as_deref();
     if let Some(curve) = a.design_curve {
-        return design_curve_cmd(curve, &setup, &foam_name, a.plot.as_deref(), a.json);
+        let curve = Curve::compute(
+            &setup,
+            match curve {
+                DesignCurve::Fig157 => curves::DesignCurve::Fig157,
+                DesignCurve::Fig159 => curves::DesignCurve::Fig159,
+                DesignCurve::Fig167 => curves::DesignCurve::Fig167,
+            },
+        )?;
+        if let Some(path) = plot {
+            save(&design_plot::curve_chart(&curve), path)?;
+        }
+        return finish(&curve.doc(), a.json, |_| curve.text());
     }
     let thickness = a
         .thickness
         .context("--thickness is required (e.g. --thickness 6in)")?;
-    let cushion = Cushion::new(foam, thickness).context("cushion")?;
+    let cushion = setup.cushion(thickness)?;
     if a.limit {
-        return limit_cmd(
-            &setup,
-            &cushion,
-            &foam_name,
-            a.velocity,
-            a.plot.as_deref(),
-            a.json,
-        );
+        let limit = Limit::compute(&setup, &cushion, a.velocity)?;
+        if let Some(path) = plot {
+            let chart = design_plot::limit_chart(&limit, limit.lines()?, a.velocity);
+            save(&chart, path)?;
+        }
+        return finish(&limit, a.json, Limit::text);
     }
     let velocity = a
         .velocity
         .context("--velocity is required (or use --limit or --design-curve)")?;
-    let model = ImpactModel::new(cushion, head)?;
-    let result = model.simulate(velocity, &settings).context("head impact")?;
-    let s = result.summary;
-    if let Some(path) = a.plot.as_deref() {
-        let ms = |t: f64| 1e3 * t;
-        let tau = ms(s.pulse_duration_s);
-        LineChart::new(
-            format!(
-                "Head impact: {foam_name}, {thickness} in, k = {}, {velocity} in/s",
-                head.mass_parameter_k
-            ),
-            "time (ms)",
-            "deceleration (G)",
-        )
-        .with_series(Series::solid(
-            "deceleration",
-            result
-                .samples
-                .iter()
-                .map(|p| (ms(p.time_s), p.decel_g))
-                .collect(),
-        ))
-        .with_series(Series::dashed(
-            "average",
-            vec![(0.0, s.average_decel_g), (tau, s.average_decel_g)],
-        ))
-        .with_series(Series::dashed(
-            "tolerance at this duration",
-            vec![(0.0, s.tolerance_g), (tau, s.tolerance_g)],
-        ))
+    let impact = Impact::simulate(&setup, cushion, velocity)?;
+    if let Some(path) = plot {
+        save(&design_plot::impact_chart(&impact), path)?;
+    }
+    finish(&impact.doc(), a.json, |_| impact.text())
+}
+
+fn save(chart: &LineChart, path: &Path) -> anyhow::Result<()> {
+    chart
         .save(path)
-        .with_context(|| format!("--plot {}", path.display()))?;
-    }
-    if a.json {
-        #[derive(Serialize)]
-        struct Out<'a> {
-            setup: &'a HeadImpactSetup,
-            summary: ImpactSummary,
-            /// About 200 of the samples, evenly spaced, and the last.
-            samples: Vec<head_impact::ImpactSample>,
-        }
-        let stride = (result.samples.len() / 200).max(1);
-        let mut samples: Vec<_> = result.samples.iter().step_by(stride).copied().collect();
-        if let Some(last) = result.samples.last()
-            && samples.last() != Some(last)
-        {
-            samples.push(*last);
-        }
-        outln!(
-            out,
-            "{}",
-            serde_json::to_string_pretty(&Out {
-                setup: &setup,
-                summary: s,
-                samples
-            })?
-        );
-        return finish(&out);
-    }
-    print_setup(&mut out, &setup, &foam_name);
-    outln!(out, "Impact at {velocity} in/s:");
-    outln!(
-        out,
-        "  pulse duration        {:.2} ms",
-        1e3 * s.pulse_duration_s
-    );
-    outln!(out, "  average deceleration  {:.1} G", s.average_decel_g);
-    outln!(out, "  peak deceleration     {:.1} G", s.peak_decel_g);
-    outln!(
-        out,
-        "  maximum penetration   {:.3} in (strain {:.3}, limit {})",
-        s.max_penetration_in,
-        s.max_strain,
-        s.strain_limit
-    );
-    outln!(
-        out,
-        "  tolerance at {:.2} ms {:.1} G -> {}",
-        1e3 * s.pulse_duration_s,
-        s.tolerance_g,
-        if s.within_tolerance {
-            "within tolerance"
-        } else {
-            "EXCEEDS tolerance"
-        }
-    );
-    if s.exceeds_strain_limit {
-        outln!(out, "  the maximum strain EXCEEDS the strain limit");
-    }
-    finish(&out)
+        .with_context(|| format!("--plot {}", path.display()))
 }
 
-fn print_setup(out: &mut String, setup: &HeadImpactSetup, foam_name: &str) {
-    let f = setup.foam;
-    let h = setup.head;
-    outln!(
-        out,
-        "{foam_name}: S_y {} psi, S_b {} psi, a {} c {} b {}, {:?} rise; head {} lb, k {}, semi-axes {}/{}/{} in; \
-         tolerance {:.3} x Wayne State; strain limit {}",
-        f.yield_stress_psi,
-        f.max_stress_psi,
-        f.yield_strain,
-        f.plateau_end_strain,
-        f.max_stress_strain,
-        f.rise,
-        h.weight_lb,
-        h.mass_parameter_k,
-        h.shape.half_breadth_in,
-        h.shape.half_height_in,
-        h.shape.depth_in,
-        setup.settings.tolerance.factor,
-        setup.settings.strain_limit
-    );
-}
-
-fn limit_cmd(
-    setup: &HeadImpactSetup,
-    cushion: &Cushion,
-    foam_name: &str,
-    velocity: Option<f64>,
-    plot: Option<&Path>,
+/// Prints a tool's result: its document with `--json`, else its text; a
+/// closed pipe ends quietly (see `common::print`).
+fn finish<T: Serialize>(
+    doc: &T,
     json: bool,
+    text: impl FnOnce(&T) -> String,
 ) -> anyhow::Result<ExitCode> {
-    let mut out = String::new();
-    let limits = head_impact::limiting_velocity(cushion, &setup.head, &setup.settings)
-        .context("limiting velocity")?;
-    let check = match velocity {
-        Some(v) => Some(head_impact::check_head_velocity(
-            v,
-            cushion,
-            &setup.head,
-            &setup.settings,
-        )?),
-        None => None,
-    };
-    let at_limit = ImpactModel::new(*cushion, setup.head)?
-        .summarize(limits.limiting_velocity_in_s, &setup.settings)?;
-    if let Some(path) = plot {
-        let l = cushion.thickness_in;
-        let thicknesses = curves::limit_line_thicknesses_in(l);
-        let lines =
-            head_impact::limit_lines(&setup.foam, &setup.head, &thicknesses, &setup.settings)?;
-        let strain: Vec<_> = lines
-            .iter()
-            .map(|p| (p.thickness_in, p.limits.strain_limit_velocity_in_s))
-            .collect();
-        let tol: Vec<_> = lines
-            .iter()
-            .filter_map(|p| {
-                p.limits
-                    .tolerance_limit_velocity_in_s
-                    .map(|v| (p.thickness_in, v))
-            })
-            .collect();
-        let top = strain.iter().chain(&tol).map(|p| p.1).fold(0.0, f64::max);
-        let mut chart = LineChart::new(
-            format!(
-                "Limiting velocity (Figs. 157/158): {foam_name}, k = {}",
-                setup.head.mass_parameter_k
-            ),
-            "original foam thickness (in)",
-            "initial head velocity (in/s)",
-        )
-        .with_series(Series::solid("strain limit", strain))
-        .with_series(Series::solid("tolerance limit", tol))
-        .with_series(Series::dashed(
-            format!("{l} in cushion"),
-            vec![(l, 0.0), (l, top)],
-        ));
-        if let Some(v) = velocity {
-            chart = chart.with_series(Series::dashed(
-                format!("head velocity {v} in/s"),
-                vec![(0.0, v), (3.0 * l, v)],
-            ));
-        }
-        chart
-            .save(path)
-            .with_context(|| format!("--plot {}", path.display()))?;
-    }
     if json {
-        #[derive(Serialize)]
-        struct Out<'a> {
-            setup: &'a HeadImpactSetup,
-            limits: head_impact::LimitingVelocity,
-            at_limit: ImpactSummary,
-            check: Option<head_impact::CushionCheck>,
-        }
-        outln!(
-            out,
-            "{}",
-            serde_json::to_string_pretty(&Out {
-                setup,
-                limits,
-                at_limit,
-                check
-            })?
-        );
-        return finish(&out);
+        common::print(&format!("{}\n", serde_json::to_string_pretty(doc)?))?;
+    } else {
+        common::print(&text(doc))?;
     }
-    print_setup(&mut out, setup, foam_name);
-    outln!(
-        out,
-        "Limiting velocity of a {} in cushion:",
-        cushion.thickness_in
-    );
-    outln!(
-        out,
-        "  strain-limit velocity     {:.1} in/s",
-        limits.strain_limit_velocity_in_s
-    );
-    match limits.tolerance_limit_velocity_in_s {
-        Some(v) => outln!(out, "  tolerance-limit velocity  {v:.1} in/s"),
-        None => outln!(
-            out,
-            "  tolerance-limit velocity  not reached before the cushion bottoms out"
-        ),
-    }
-    let governing = match limits.governed_by {
-        Governing::StrainLimit => "strain limit",
-        Governing::Tolerance => "human tolerance",
-    };
-    outln!(
-        out,
-        "  limiting velocity         {:.1} in/s ({governing})",
-        limits.limiting_velocity_in_s
-    );
-    outln!(
-        out,
-        "  at the limit: {:.1} G average over {:.2} ms, strain {:.3}",
-        at_limit.average_decel_g,
-        1e3 * at_limit.pulse_duration_s,
-        at_limit.max_strain
-    );
-    if let Some(c) = check {
-        outln!(
-            out,
-            "  head velocity {:.1} in/s {} the limit (margin {:+.1} in/s)",
-            c.head_velocity_in_s,
-            if c.exceeds { "EXCEEDS" } else { "is within" },
-            c.margin_in_s
-        );
-    }
-    finish(&out)
-}
-
-fn design_curve_cmd(
-    curve: DesignCurve,
-    setup: &HeadImpactSetup,
-    foam_name: &str,
-    plot: Option<&Path>,
-    json: bool,
-) -> anyhow::Result<ExitCode> {
-    let curve = match curve {
-        DesignCurve::Fig157 => curves::DesignCurve::Fig157,
-        DesignCurve::Fig159 => curves::DesignCurve::Fig159,
-        DesignCurve::Fig167 => curves::DesignCurve::Fig167,
-    };
-    let data = curves::design_curve(
-        curve,
-        &setup.foam,
-        setup.foam_number,
-        setup.thickness_in,
-        &setup.head,
-        &setup.settings,
-    )?;
-    let (title, x_label, y_label) = match curve {
-        curves::DesignCurve::Fig157 => (
-            format!(
-                "Figs. 157/158: limiting velocity, {foam_name}, k = {}",
-                setup.head.mass_parameter_k
-            ),
-            "original foam thickness (in)",
-            "initial head velocity (in/s)",
-        ),
-        curves::DesignCurve::Fig159 => (
-            "Fig. 159: limiting head velocity at the optimum thickness".to_string(),
-            "optimum original thickness (in)",
-            "limiting head velocity (in/s)",
-        ),
-        curves::DesignCurve::Fig167 => (
-            format!("Fig. 167: dynamic yield stress for an optimum cushion ({foam_name} shape)"),
-            "original foam thickness (in)",
-            "dynamic yield stress S_y (psi)",
-        ),
-    };
-    if let Some(path) = plot {
-        let mut chart = LineChart::new(title.clone(), x_label, y_label);
-        for line in &data.lines {
-            chart = chart.with_series(Series::solid(line.label.clone(), line.points.clone()));
-        }
-        chart
-            .save(path)
-            .with_context(|| format!("--plot {}", path.display()))?;
-    }
-    let mut out = String::new();
-    if json {
-        #[derive(Serialize)]
-        struct Out<'a> {
-            setup: &'a HeadImpactSetup,
-            curve: curves::DesignCurve,
-            points: &'a [curves::CurvePoint],
-        }
-        outln!(
-            out,
-            "{}",
-            serde_json::to_string_pretty(&Out {
-                setup,
-                curve,
-                points: &data.points
-            })?
-        );
-        return finish(&out);
-    }
-    print_setup(&mut out, setup, foam_name);
-    outln!(out, "{title}");
-    outln!(
-        out,
-        "  {:>4} {:>5} {:>14} {:>16} {:>16}",
-        "k",
-        "foam",
-        "thickness (in)",
-        "yield (psi)",
-        "velocity (in/s)"
-    );
-    for p in &data.points {
-        let foam = p.foam.map_or("-".to_string(), |f| f.to_string());
-        outln!(
-            out,
-            "  {:>4} {:>5} {:>14.2} {:>16.1} {:>16.1}",
-            p.k,
-            foam,
-            p.thickness_in,
-            p.yield_stress_psi,
-            p.velocity_in_s
-        );
-    }
-    finish(&out)
-}
-
-/// Prints what a tool built; a closed pipe ends quietly (see `common::print`).
-fn finish(out: &str) -> anyhow::Result<ExitCode> {
-    common::print(out)?;
     Ok(ExitCode::SUCCESS)
 }
 
