@@ -11,11 +11,13 @@
 //!   rows, [`LoopTiming`], events and state transitions). See [`writer`] for the life of a
 //!   record and [`queue`] for the threading.
 //! - Reading: [`Record::open`] and [`list_dir`]. See [`reader`].
+//! - For people: [`describe`] (what `sledctl log` prints).
 //! - Names: the topic scheme and metadata record names are in [`names`].
 //!
 //! The crate knows nothing of CAN transports or of the host: callers convert their frames,
 //! states and decoded channels into the types of [`types`].
 
+pub mod describe;
 pub mod encode;
 pub mod error;
 pub mod names;

@@ -8,7 +8,6 @@ pub mod demo;
 pub mod design;
 pub mod export;
 pub mod filter;
-mod gaps;
 pub mod log;
 pub mod mock_rig;
 pub mod profile;

@@ -655,7 +655,7 @@ pub fn summary(r: &ShotResult, report: Option<&Path>, report_error: Option<&str>
         }
     }
     if let Some(g) = &r.missing_samples {
-        o.push_str(&super::gaps::lines(g, "  missing: "));
+        o.push_str(&sled_record::describe::gaps_lines(g, "  missing: "));
     }
     if let Some(t) = &r.loop_timing {
         outln!(
