@@ -33,6 +33,8 @@ pub mod rt;
 pub mod runner;
 pub mod rx;
 pub mod scenario;
+pub mod setup;
+pub mod shot_summary;
 pub mod signal;
 pub mod tune;
 

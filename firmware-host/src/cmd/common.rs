@@ -4,12 +4,12 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use sled_config::{RigConfig, builtin, load};
+use sled_config::{RigConfig, load};
 use sled_pulse::{Catalog, Pulse};
 
 /// The catalog: the shipped pulses plus those in `dir` (a lab's own).
 pub fn catalog(dir: Option<&Path>) -> Result<Catalog> {
-    load::catalog_with(dir).context("reading the pulse catalog")
+    Ok(sled_host::setup::catalog(dir)?)
 }
 
 /// A pulse by catalog id (`fig17:3`, `fig3:LL2(...)`, `far25.562:test2`) or
@@ -80,14 +80,7 @@ impl Lines {
 /// A rig file, or the name of a shipped rig (`mock`, `lab-can0`) when no
 /// such file exists.
 pub fn rig(arg: &Path) -> Result<RigConfig> {
-    if !arg.exists() {
-        match arg.to_str() {
-            Some("mock") => return builtin::mock_rig().context("the shipped mock rig"),
-            Some("lab-can0") => return builtin::lab_rig().context("the shipped lab rig"),
-            _ => {}
-        }
-    }
-    load::load_rig(arg).with_context(|| format!("rig `{}`", arg.display()))
+    Ok(sled_host::setup::rig(arg)?)
 }
 
 /// Writes `text` to `path`, `-` meaning standard output.

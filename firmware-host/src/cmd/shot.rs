@@ -6,7 +6,6 @@
 //! Exit status of a shot: 0 completed, 2 aborted, 3 declined (nothing was
 //! touched), 1 an error before or around the shot.
 
-use std::collections::BTreeMap;
 use std::io::{BufRead, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -16,15 +15,13 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
-use sled_config::{RigConfig, TestConfig, builtin, load};
-use sled_host::learned::{self, Learned};
-use sled_host::plan::{Plan, PlanRequest, Source};
+use sled_host::plan::Plan;
 use sled_host::rt::RtRequest;
+use sled_host::shot_summary;
 use sled_host::runner::{LiveStatus, Observer, Outcome, RunOptions, ShotResult};
 use sled_record::Level;
 
-use super::common::{self, outln};
+use super::common;
 
 /// Consecutive overruns that abort a shot on a rig.
 pub const OVERRUN_ABORT_DEFAULT: u32 = 5;
@@ -101,170 +98,14 @@ pub fn seconds(flag: &str, text: &str) -> Result<f64> {
     Ok(v)
 }
 
-/// A rig, a test and everything they name, read once.
-#[derive(Debug, Clone)]
-pub struct Loaded {
-    pub rig: RigConfig,
-    pub rig_source: Source,
-    pub test: TestConfig,
-    pub test_source: Source,
-    pub seat: sled_config::SeatPreset,
-    pub seat_source: Option<Source>,
-    pub pulse: sled_pulse::Pulse,
-    pub rule: Option<sled_pulse::AcceptanceRule>,
-}
-
-fn shipped_test(name: &str) -> Option<&'static str> {
-    match name {
-        "standard" => Some("rig-config/tests/standard.toml"),
-        "far25-562-test2" => Some("rig-config/tests/far25-562-test2.toml"),
-        _ => None,
-    }
-}
+pub use sled_host::setup::{Loaded, learned_path, plan, plan_with_learned};
 
 /// Reads `--rig` (a file, or `mock` / `lab-can0`) and `--test` (a file, or
-/// `standard` / `far25-562-test2`).
+/// `standard` / `far25-562-test2`) and what the test names.
 pub fn load(rig_arg: &Path, test_arg: &Path) -> Result<Loaded> {
-    let rig = common::rig(rig_arg)?;
-    let rig_source = if rig_arg.exists() {
-        Source {
-            name: rig_arg.display().to_string(),
-            text: load::read(rig_arg).with_context(|| format!("rig `{}`", rig_arg.display()))?,
-        }
-    } else {
-        let name = format!("rig-config/rigs/{}.toml", rig_arg.display());
-        Source {
-            text: builtin::file(&name).unwrap_or_default().to_string(),
-            name,
-        }
-    };
-    let catalog = common::catalog(None)?;
-    let (test, test_source, base_dir) = match test_arg.to_str().and_then(shipped_test) {
-        Some(name) if !test_arg.exists() => {
-            let text = builtin::file(name).unwrap_or_default();
-            let test = match name {
-                "rig-config/tests/standard.toml" => builtin::standard_test(),
-                _ => builtin::far25_test2(),
-            }
-            .with_context(|| format!("the shipped test `{name}`"))?;
-            (
-                test,
-                Source {
-                    name: name.into(),
-                    text: text.into(),
-                },
-                PathBuf::from("."),
-            )
-        }
-        _ => {
-            let test = load::load_test(test_arg, &catalog)
-                .with_context(|| format!("test `{}`", test_arg.display()))?;
-            let text = load::read(test_arg)?;
-            (
-                test,
-                Source {
-                    name: test_arg.display().to_string(),
-                    text,
-                },
-                test_arg.parent().unwrap_or(Path::new(".")).to_path_buf(),
-            )
-        }
-    };
-    let base = load::resolve_seat(&test.seat, &base_dir)
-        .with_context(|| format!("the seat of test `{}`", test.id))?;
-    let seat = test.seat_with_overrides(&base);
-    let seat_source = match &test.seat {
-        sled_config::SeatRef::File(f) => {
-            let path = base_dir.join(f);
-            Some(Source {
-                name: path.display().to_string(),
-                text: load::read(&path)?,
-            })
-        }
-        sled_config::SeatRef::Builtin(_) => None,
-    };
-    let pulse = load::resolve_pulse(test.pulse.as_str(), &catalog, &base_dir)
-        .with_context(|| format!("the pulse `{}` of test `{}`", test.pulse.as_str(), test.id))?;
-    let rule = match &test.acceptance {
-        Some(id) => Some(
-            catalog
-                .resolve(id)
-                .with_context(|| format!("the acceptance rule `{id}` of test `{}`", test.id))?
-                .acceptance
-                .with_context(|| {
-                    format!(
-                        "test `{}`: acceptance `{id}` names a pulse without an acceptance rule",
-                        test.id
-                    )
-                })?,
-        ),
-        None => pulse.acceptance.clone(),
-    };
-    Ok(Loaded {
-        rig,
-        rig_source,
-        test,
-        test_source,
-        seat,
-        seat_source,
-        pulse,
-        rule,
-    })
+    Ok(sled_host::setup::load_shot(rig_arg, test_arg)?)
 }
 
-/// The plan of a shot: with `learned` when given, else the profiler's.
-pub fn plan(
-    l: &Loaded,
-    learned: Option<(Learned, PathBuf)>,
-    bus: Option<&str>,
-    arm_window_s: Option<f64>,
-) -> Result<Plan> {
-    let mut rig = l.rig.clone();
-    if let Some(b) = bus {
-        rig.can.interface = b.to_string();
-    }
-    Plan::build(PlanRequest {
-        rig,
-        rig_source: l.rig_source.clone(),
-        test: l.test.clone(),
-        test_source: l.test_source.clone(),
-        seat: l.seat.clone(),
-        seat_source: l.seat_source.clone(),
-        rule: l.rule.clone(),
-        pulse: l.pulse.clone(),
-        learned,
-        arm_window_s,
-    })
-    .with_context(|| format!("planning test `{}` on rig `{}`", l.test.id, l.rig.name))
-}
-
-/// Where the learned command of this rig, test and profile is kept.
-pub fn learned_path(out_dir: &Path, plan: &Plan) -> PathBuf {
-    let key = learned::key(&plan.req.rig.name, &plan.req.test.id, plan.base_crc);
-    learned::path(out_dir, &key)
-}
-
-/// The plan for a `run`: the learned command if one fits, else the
-/// profiler's (the plan says which, and why a learned one is not used).
-pub fn plan_with_learned(
-    l: &Loaded,
-    out_dir: &Path,
-    use_learned: bool,
-    bus: Option<&str>,
-    arm_window_s: Option<f64>,
-) -> Result<Plan> {
-    let base = plan(l, None, bus, arm_window_s)?;
-    if !use_learned {
-        return Ok(base);
-    }
-    let path = learned_path(out_dir, &base);
-    match Learned::load(&path)? {
-        Some(found) => plan(l, Some((found, path)), bus, arm_window_s),
-        None => Ok(base),
-    }
-}
-
-/// Run options from the command line.
 /// The runner's options from the command line; `overrun_default` is the
 /// command's own default for `--overrun-abort` ([`OVERRUN_ABORT_DEFAULT`] on
 /// a rig, [`OVERRUN_ABORT_DEMO`] for the demo).
@@ -407,47 +248,11 @@ impl Observer for Terminal {
     }
 
     fn preshot(&mut self, results: &[sled_host::preshot::ChannelZero]) {
-        let mut o = String::new();
-        outln!(o, "  pre-shot checks (zero offset, noise RMS, range):");
-        for z in results {
-            outln!(
-                o,
-                "    {} {:20} offset {:+10.4} {:4} noise {:8.4} over {} samples{}",
-                if z.failure.is_some() { "FAIL" } else { "ok  " },
-                z.channel,
-                z.offset,
-                z.unit,
-                z.noise_rms,
-                z.samples,
-                z.failure
-                    .as_ref()
-                    .map(|f| format!(": {f}"))
-                    .unwrap_or_default()
-            );
-        }
-        self.line(o.trim_end());
+        self.line(&shot_summary::preshot_lines(results));
     }
 
     fn live(&mut self, s: &LiveStatus) {
-        let peaks: Vec<String> = s
-            .peaks
-            .iter()
-            .map(|(n, v, u)| format!("{n} {v:.0} {u}"))
-            .collect();
-        let text = format!(
-            "{:8} t {:+7.3} s  v {:6.2} m/s  x {:6.3} m  a {:6.2} g  {}{}",
-            s.state.to_string(),
-            s.t_s,
-            s.velocity_mps,
-            s.position_m,
-            s.accel_g,
-            peaks.join("  "),
-            if s.overruns > 0 {
-                format!("  overruns {}", s.overruns)
-            } else {
-                String::new()
-            }
-        );
+        let text = shot_summary::live_line(s);
         match &self.live {
             Some(pb) => pb.set_message(text),
             None => {
@@ -495,37 +300,7 @@ impl Observer for Terminal {
 
 impl sled_host::tune::TuneObserver for Terminal {
     fn shot_done(&mut self, s: &sled_host::tune::TuneShot) {
-        let verdict = s
-            .result
-            .acceptance
-            .as_ref()
-            .map_or("not judged".to_string(), |v| {
-                let failed: Vec<&str> = v
-                    .checks
-                    .iter()
-                    .filter(|c| !c.ok)
-                    .map(|c| c.name.as_str())
-                    .collect();
-                if let Some(why) = &v.invalid {
-                    format!("not judged on {} ({why})", v.rule)
-                } else if v.passed {
-                    format!("meets {}", v.rule)
-                } else {
-                    format!("misses {} ({})", v.rule, failed.join(", "))
-                }
-            });
-        self.line(&format!(
-            "shot {}: {}; RMS error {:.3} g, peak error {:.3} g over the pulse; {verdict}{}",
-            s.shot,
-            s.result.outcome_word(),
-            s.rms_error_g,
-            s.peak_error_g,
-            if s.flew_learned {
-                " (flew the learned command)"
-            } else {
-                " (flew the profiler's command)"
-            }
-        ));
+        self.line(&shot_summary::tune_shot_line(s));
     }
 }
 
@@ -536,150 +311,7 @@ pub fn write_report(record: &Path) -> std::result::Result<PathBuf, String> {
         .map_err(|e| format!("the report of {} failed: {e}", record.display()))
 }
 
-/// One channel's peaks in the JSON.
-#[derive(Debug, Serialize)]
-pub struct PeakJson {
-    pub unit: String,
-    pub measured: Option<f64>,
-    pub measured_time_s: Option<f64>,
-    /// The lockstep simulation on the measured sled acceleration.
-    pub simulated: Option<f64>,
-    /// The simulator on the command pulse, before the shot.
-    pub predicted: Option<f64>,
-    pub sim_output: Option<String>,
-}
-
-/// The JSON object of a shot (`run --json`, `demo --json`).
-pub fn json(r: &ShotResult, report: Option<&Path>, plan: &Plan) -> serde_json::Value {
-    let mut peaks: BTreeMap<String, PeakJson> = BTreeMap::new();
-    for p in &r.peaks {
-        peaks.insert(
-            p.channel.clone(),
-            PeakJson {
-                unit: p.unit.clone(),
-                measured: p.measured,
-                measured_time_s: p.measured_time_s,
-                simulated: p.lockstep,
-                predicted: p.prediction,
-                sim_output: p.sim.clone(),
-            },
-        );
-    }
-    serde_json::json!({
-        "outcome": r.outcome_word(),
-        "abort_reason": r.abort_reason(),
-        "safe_confirmation": r.safe_confirmation,
-        "record": r.record,
-        "report": report,
-        "test": plan.req.test.id,
-        "rig": plan.req.rig.name,
-        "pulse": plan.req.pulse.id,
-        "learned_command": plan.learned.as_ref().map(|l| &l.path),
-        "peaks": peaks,
-        "sled": {
-            "peak_accel_g": r.sled_peak_accel_g,
-            "peak_velocity_mps": r.sled_peak_velocity_mps,
-            "peak_position_m": r.sled_peak_position_m,
-        },
-        "simulated": r.simulated,
-        "acceptance": r.acceptance,
-        "realtime": r.realtime,
-        "loop_timing": r.loop_timing,
-        "setpoint_latency": r.setpoint_latency,
-        "allocations_on_control_thread": r.allocations_on_control_thread,
-        "preshot": r.preshot,
-        "missing_samples": r.missing_samples,
-        "warnings": r.warnings,
-    })
-}
-
-/// The summary for people.
-pub fn summary(r: &ShotResult, report: Option<&Path>, report_error: Option<&str>) -> String {
-    let mut o = String::new();
-    match &r.outcome {
-        Outcome::Completed => outln!(o, "shot COMPLETED"),
-        Outcome::Aborted { reason } => outln!(o, "shot ABORTED: {reason}"),
-        Outcome::Declined => outln!(o, "shot declined: nothing was sent to the rig"),
-    }
-    if let Some(c) = &r.safe_confirmation {
-        outln!(o, "  safe: {c}");
-    }
-    if let (Some(a), Some(v), Some(x)) = (
-        r.sled_peak_accel_g,
-        r.sled_peak_velocity_mps,
-        r.sled_peak_position_m,
-    ) {
-        outln!(o, "  sled: peak {a:.2} g, {v:.2} m/s, travel {x:.3} m");
-    }
-    if let Some(v) = &r.acceptance {
-        outln!(
-            o,
-            "  pulse acceptance ({}): {}",
-            v.rule,
-            match &v.invalid {
-                Some(why) => format!("INVALID ({why})"),
-                None => v.word().to_string(),
-            }
-        );
-        for c in &v.checks {
-            outln!(
-                o,
-                "    {} {:15} {} (required {})",
-                if c.ok { "ok  " } else { "FAIL" },
-                c.name,
-                c.measured,
-                c.required
-            );
-        }
-    }
-    if r.peaks.iter().any(|p| p.measured.is_some()) {
-        outln!(
-            o,
-            "  {:20} {:>12} {:>12} {:>12}",
-            "channel",
-            "measured",
-            "simulated",
-            "predicted"
-        );
-        let f = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.1}"));
-        for p in &r.peaks {
-            outln!(
-                o,
-                "  {:20} {:>12} {:>12} {:>12} {}",
-                p.channel,
-                f(p.measured),
-                f(p.lockstep),
-                f(p.prediction),
-                p.unit
-            );
-        }
-    }
-    if let Some(g) = &r.missing_samples {
-        o.push_str(&sled_record::describe::gaps_lines(g, "  missing: "));
-    }
-    if let Some(t) = &r.loop_timing {
-        outln!(
-            o,
-            "  control loop: {}",
-            serde_json::to_string(t).unwrap_or_default()
-        );
-    }
-    if !r.realtime.is_empty() {
-        outln!(o, "  real time: {}", r.realtime);
-    }
-    for w in &r.warnings {
-        outln!(o, "  warning: {w}");
-    }
-    if let Some(p) = &r.record {
-        outln!(o, "  record: {}", p.display());
-    }
-    match (report, report_error) {
-        (Some(p), _) => outln!(o, "  report: {}", p.display()),
-        (None, Some(e)) => outln!(o, "  report: none ({e})"),
-        _ => {}
-    }
-    o
-}
+pub use sled_host::shot_summary::{json, summary};
 
 /// The exit status of a shot.
 pub fn exit_code(r: &ShotResult) -> ExitCode {
