@@ -28,6 +28,7 @@ pub mod learned;
 pub mod lockstep;
 pub mod msg;
 pub mod plan;
+pub mod playback;
 pub mod room;
 pub mod rt;
 pub mod runner;

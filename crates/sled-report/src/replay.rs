@@ -4,6 +4,9 @@
 //! simulation, which [`ReplayReport::peaks`] shows design variable by design
 //! variable.
 
+use std::fmt::Write as _;
+use std::path::Path;
+
 use serde::Serialize;
 use sled_record::SignalKind;
 
@@ -191,4 +194,95 @@ pub fn replay(
         notes,
     };
     Ok((summary, report))
+}
+
+impl ReplayReport {
+    /// What `sledctl replay` prints: the set-up and what changed, the
+    /// design-variable peaks of the recorded lockstep simulation and of the
+    /// replay side by side, each measured channel against the replay, the
+    /// notes, and `report_html` when the full report was written.
+    pub fn text(&self, report_html: Option<&Path>) -> String {
+        let mut out = String::new();
+        let s = &self.setup;
+        _ = writeln!(
+            out,
+            "replay of {} ({}): seat {}, load limiter {:.0} lbf, belt slack {} in, {}, QUO {}",
+            self.test_id,
+            self.ending,
+            s.seat,
+            s.load_limiter_lbf,
+            s.belt_slack_in,
+            s.harness_slack_in
+                .map_or("no harness".to_string(), |h| format!(
+                    "harness slack {h} in"
+                )),
+            s.quo
+        );
+        _ = writeln!(out, "  set-up from {}", s.source);
+        for c in &s.changes {
+            _ = writeln!(
+                out,
+                "  changed {}: {} {} -> {} {}",
+                c.code,
+                c.recorded,
+                c.unit,
+                c.new,
+                c.unit
+            );
+        }
+        _ = writeln!(
+            out,
+            "  input {}: {} samples, {:.4} s to {:.4} s",
+            self.input,
+            self.replayed.samples,
+            self.replayed.start_s,
+            self.replayed.end_s
+        );
+        _ = writeln!(
+            out,
+            "  {:<20} {:>26} {:>26} {:>9}",
+            "design variable",
+            "recorded lockstep",
+            "replay",
+            "diff"
+        );
+        for p in &self.peaks {
+            let fmt = |x: Option<TimedPeak>| {
+                x.map_or("-".to_string(), |x| {
+                    format!("{:.4} {} @ {:.4} s", x.value, p.unit, x.time_s)
+                })
+            };
+            _ = writeln!(
+                out,
+                "  {:<20} {:>26} {:>26} {:>9}",
+                p.name,
+                fmt(p.recorded),
+                fmt(p.replayed),
+                p.difference_pct
+                    .map_or("-".to_string(), |d| format!("{d:+.3} %"))
+            );
+        }
+        for c in &self.channels {
+            if let Some(x) = &c.lockstep {
+                _ = writeln!(
+                    out,
+                    "  {:<20} measured {:.4} {} against replay {:.4} {} ({:+.1} %), R {:.3}",
+                    c.name,
+                    x.measured_peak.value,
+                    c.unit,
+                    x.simulated_peak.value,
+                    c.unit,
+                    x.peak_difference_pct.unwrap_or(f64::NAN),
+                    x.rating.total
+                );
+            }
+        }
+        for n in &self.notes {
+            _ = writeln!(out, "note: {n}");
+        }
+        if let Some(html) = report_html {
+            _ = writeln!(out, "report: {}", html.display());
+        }
+        out
+    }
 }
