@@ -11,6 +11,8 @@
 //! - [`run`]: running cases on a pool of worker threads.
 //! - [`sweep`]: the case list of a parameter study from a typed request,
 //!   its rows, CSV and plot curves.
+//! - [`text`]: what `sim`, `sweep` and `study chapter2` print, and one
+//!   run's charts.
 //! - [`chapter2`]: the report's Chapter 2 groups run and checked, as an
 //!   atlas document and a JSON summary.
 //!
@@ -26,5 +28,6 @@ pub mod input;
 pub mod run;
 pub mod sim;
 pub mod sweep;
+pub mod text;
 
 pub use error::{Context, Result, StudyError};

@@ -15,14 +15,12 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use sled_model::sweep::DesignSample;
-use sled_model::{DesignVariables, Method, RunOptions, SeatLaw, Trace, format_value};
-use sled_report::plot::{LineChart, Series};
+use sled_model::{Method, RunOptions, SeatLaw};
 use sled_study::input::CodeValue;
-use sled_study::sim::{
-    RunNames, Setup, SimOut, SimRequest, code_unit, extra_peaks, seat_failed_sentence, series_csv,
-};
+use sled_study::sim::{RunNames, SimOut, SimRequest, seat_failed_sentence, series_csv};
+use sled_study::text;
 
-use super::common::{self, outln};
+use super::common;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -179,107 +177,25 @@ impl Args {
     }
 }
 
-// ---------------------------------------------------------------- output
-
-fn text_report(s: &Setup, args: &Args, trace: &Trace, wall_s: f64) -> String {
-    let mut out = String::new();
-    let sum = s.pulse.summary();
-    let occupied = s.params.passenger_weight_lb() + s.params.ws;
-    let (ll, ll_g) = s.load_limiter();
-    outln!(out, "pulse         {}  {}", s.pulse.id, s.pulse.title);
-    outln!(
-        out,
-        "              peak {:.2} G, duration {:.4} s, rise {:.4} s, ΔV {:.1} ft/s",
-        sum.peak_g,
-        sum.duration_s,
-        sum.rise_time_s,
-        sum.delta_v_fps
-    );
-    outln!(
-        out,
-        "seat          {} ({}); passenger {:.1} lb, seat {:.1} lb",
-        s.preset.name,
-        s.preset.description,
-        s.params.passenger_weight_lb(),
-        s.params.ws
-    );
-    if !s.overrides.is_empty() {
-        let list: Vec<String> = s
-            .overrides
-            .iter()
-            .map(|o| format!("{} = {} {}", o.code, o.value, code_unit(o.code)))
-            .collect();
-        outln!(out, "overrides     {}", list.join(", "));
-    }
-    outln!(
-        out,
-        "load limiter  {ll:.0} lbf ({ll_g:.2} G of {occupied:.1} lb)"
-    );
-    let restraint = match s.scenario.harness {
-        Some(h) => format!(
-            "belt and shoulder harness (harness slack {} in)",
-            h.slack_in
-        ),
-        None => "belt only".to_string(),
-    };
-    outln!(
-        out,
-        "scenario      QUO {}, belt slack {} in, {restraint}",
-        s.scenario.quo,
-        s.scenario.belt_slack_in
-    );
-    outln!(
-        out,
-        "run           {} seat, {}, {} s",
-        args.law.name(),
-        args.method.name(),
-        args.t_end
-    );
-    outln!(out);
-    outln!(out, "{:34} {:>12}  {:>9}", "design variable", "peak", "at");
-    for (v, p) in DesignVariables::TABLE.iter().zip(trace.peaks.design) {
-        outln!(
-            out,
-            "{:34} {:>12}  {:>7.4} s",
-            v.words,
-            v.format(p.value),
-            p.t_s
-        );
-    }
-    for (words, unit, p) in extra_peaks(&trace.peaks) {
-        outln!(
-            out,
-            "{words:34} {:>12}  {:>7.4} s",
-            format_value(p.value, unit),
-            p.t_s
-        );
-    }
-    outln!(out);
-    if let Some(t) = trace.seat_failed_s {
-        outln!(out, "{}", seat_failed_sentence(t, &s.params));
-    }
-    outln!(
-        out,
-        "{} steps ({} rejected), {} evaluations, {:.4} s wall",
-        trace.stats.steps,
-        trace.stats.rejected,
-        trace.stats.evals,
-        wall_s
-    );
-    out
-}
-
 fn write_plots(dir: &Path, fmt: ImageArg, title: &str, series: &[DesignSample]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    for (i, v) in DesignVariables::TABLE.iter().enumerate() {
-        let pts: Vec<(f64, f64)> = series.iter().map(|d| (d.t_s, d.values[i])).collect();
-        let path = dir.join(format!("{}.{}", v.name, fmt.ext()));
-        LineChart::new(format!("{}, {title}", v.words), "time (s)", v.axis_label())
-            .with_series(Series::solid(v.words.to_string(), pts))
+    for (name, chart) in text::sim_charts(title, series) {
+        let path = dir.join(format!("{name}.{}", fmt.ext()));
+        chart
             .save(&path)
             .with_context(|| format!("plot {}", path.display()))?;
     }
     Ok(())
+}
+
+impl Args {
+    fn names(&self) -> RunNames {
+        RunNames {
+            seat_law: self.law.name(),
+            method: self.method.name(),
+            t_end_s: self.t_end,
+        }
+    }
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -309,15 +225,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     let csv_to_stdout = args.csv.as_deref() == Some(Path::new("-"));
     if args.json {
-        let names = RunNames {
-            seat_law: args.law.name(),
-            method: args.method.name(),
-            t_end_s: args.t_end,
-        };
-        let out = SimOut::new(&s, names, &trace, wall_s);
+        let out = SimOut::new(&s, args.names(), &trace, wall_s);
         common::print(&(serde_json::to_string_pretty(&out)? + "\n"))?;
     } else if !csv_to_stdout {
-        common::print(&text_report(&s, &args, &trace, wall_s))?;
+        common::print(&text::sim_text(&s, args.names(), &trace, wall_s))?;
     } else if let Some(t) = trace.seat_failed_s {
         eprintln!("{}", seat_failed_sentence(t, &s.params));
     }

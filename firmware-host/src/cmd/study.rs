@@ -8,7 +8,7 @@
 //! `sled_study::chapter2`; here are the arguments, the progress bar, the
 //! files and the printing.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
@@ -16,7 +16,7 @@ use sled_model::study;
 use sled_report::atlas::render_html;
 use sled_study::chapter2::{self, Chapter2Out, Chapter2Request};
 
-use super::common::{self, outln};
+use super::common;
 use super::sim::{self, MethodArg};
 use super::sweep::{bar_callback, progress_bar};
 
@@ -103,7 +103,7 @@ fn chapter2(args: Chapter2Args) -> Result<ExitCode> {
     if args.json {
         common::print(&json)?;
     } else {
-        common::print(&summary_text(&doc, &args.out))?;
+        common::print(&sled_study::text::chapter2_text(&doc, &args.out))?;
     }
     for f in &run.failures {
         eprintln!("error: run {f}");
@@ -113,54 +113,4 @@ fn chapter2(args: Chapter2Args) -> Result<ExitCode> {
     } else {
         ExitCode::FAILURE
     })
-}
-
-fn summary_text(doc: &Chapter2Out<'_>, out: &Path) -> String {
-    let mut s = String::new();
-    for g in &doc.groups {
-        let (mut p, mut f, mut n) = (0, 0, 0);
-        for o in &g.observations {
-            match o.verdict {
-                "pass" => p += 1,
-                "fail" => f += 1,
-                _ => n += 1,
-            }
-        }
-        outln!(
-            s,
-            "{:<12} {:>2} ✓ {:>2} ✗ {:>2} –  {}{}",
-            g.id,
-            p,
-            f,
-            n,
-            g.title,
-            if g.ran { "" } else { " (not run)" }
-        );
-        for o in &g.observations {
-            for c in o.checks.iter().filter(|c| c.verdict == "fail") {
-                outln!(s, "    ✗ {}. {} — ours: {}", o.number, c.criterion, c.ours);
-            }
-        }
-    }
-    let t = &doc.totals;
-    outln!(
-        s,
-        "observations: {} ✓, {} ✗, {} –; checks: {} ✓, {} ✗, {} –",
-        t.observations_pass,
-        t.observations_fail,
-        t.observations_not_evaluated,
-        t.checks_pass,
-        t.checks_fail,
-        t.checks_not_evaluated
-    );
-    outln!(
-        s,
-        "{} distinct runs in {:.2} s on {} threads ({:.2} s in all); wrote {}/chapter2-atlas.html and chapter2.json",
-        doc.distinct_runs,
-        doc.runs_wall_time_s,
-        doc.threads,
-        doc.total_wall_time_s,
-        out.display()
-    );
-    s
 }

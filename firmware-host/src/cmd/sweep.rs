@@ -12,7 +12,7 @@
 //! here are the arguments, the progress bar and the printing.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
@@ -24,7 +24,7 @@ use sled_study::input::{CodeValue, ShapePulse};
 use sled_study::run::{Ran, baseline};
 use sled_study::sweep::{SweepDoc, SweepRequest, SweepText, XAxis, plan, plot_curves};
 
-use super::common::{self, outln};
+use super::common;
 use super::sim::{self, ImageArg, LawArg, MethodArg};
 
 #[derive(Debug, clap::Args)]
@@ -224,7 +224,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.json {
         common::print(&json)?;
     } else {
-        common::print(&text(&doc, args.out.as_deref()))?;
+        common::print(&sled_study::text::sweep_text(&doc, args.out.as_deref()))?;
     }
     for o in doc.cases.iter().filter(|o| o.error.is_some()) {
         eprintln!(
@@ -238,78 +238,4 @@ pub fn run(args: Args) -> Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
-}
-
-fn text(doc: &SweepDoc, out: Option<&Path>) -> String {
-    let mut s = String::new();
-    let w = doc
-        .cases
-        .iter()
-        .map(|c| c.label.len())
-        .max()
-        .unwrap_or(4)
-        .max(4);
-    outln!(
-        s,
-        "{:<w$} {:>9} {:>8} {:>9} {:>9} {:>8} {:>8}",
-        "case",
-        "seat in",
-        "belt lb",
-        "horiz lb",
-        "pelvis G",
-        "head ips",
-        "failed"
-    );
-    for c in &doc.cases {
-        match &c.peaks {
-            Some(p) => {
-                let d = &p.0.design;
-                outln!(
-                    s,
-                    "{:<w$} {:>9.2} {:>8.0} {:>9.0} {:>9.1} {:>8.0} {:>8}",
-                    c.label,
-                    d[0].value,
-                    d[1].value,
-                    d[4].value,
-                    d[6].value,
-                    d[7].value,
-                    c.seat_failed_s
-                        .map(|t| format!("{t:.3} s"))
-                        .unwrap_or_else(|| "-".into())
-                );
-            }
-            None => outln!(
-                s,
-                "{:<w$} error: {}",
-                c.label,
-                c.error.as_deref().unwrap_or("")
-            ),
-        }
-    }
-    outln!(
-        s,
-        "{} cases ({} failed) in {:.2} s on {} thread(s); {:.4} s of a thread per case",
-        doc.cases_run,
-        doc.cases_failed,
-        doc.wall_time_s,
-        doc.threads,
-        doc.per_case_mean_s
-    );
-    if let Some(b) = doc.baseline {
-        outln!(
-            s,
-            "baseline: the standard case alone {:.4} s (median of {}); the sweep took {:.1} of them",
-            b.median_s,
-            b.runs,
-            b.sweep_ratio
-        );
-    }
-    if let Some(dir) = out {
-        outln!(
-            s,
-            "wrote {}/sweep.csv, sweep.json and one plot per design variable",
-            dir.display()
-        );
-    }
-    s
 }
