@@ -246,3 +246,59 @@ pub fn chapter2_text(doc: &Chapter2Out<'_>, out: &Path) -> String {
     );
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sled_model::RunOptions;
+
+    fn standard() -> (Setup, Trace) {
+        let catalog = sled_config::load::catalog_with(None).unwrap();
+        let s = crate::sim::setup(&crate::sim::SimRequest::default(), &catalog).unwrap();
+        let opts = RunOptions {
+            output_interval_s: 0.01,
+            ..RunOptions::default()
+        };
+        let (trace, _) = crate::sim::run(&s, &opts).unwrap();
+        (s, trace)
+    }
+
+    #[test]
+    fn one_run_lists_every_design_variable_with_its_time() {
+        let (s, trace) = standard();
+        let run = RunNames {
+            seat_law: "ratchet",
+            method: "predictor-corrector",
+            t_end_s: 0.3,
+        };
+        let text = sim_text(&s, run, &trace, 0.125);
+        assert!(text.starts_with("pulse         fig17:3  "), "{text}");
+        assert!(
+            text.contains("run           ratchet seat, predictor-corrector, 0.3 s\n"),
+            "{text}"
+        );
+        for v in DesignVariables::TABLE {
+            assert!(
+                text.lines().any(|l| l.starts_with(v.words)),
+                "{}: {text}",
+                v.words
+            );
+        }
+        assert!(text.ends_with(" evaluations, 0.1250 s wall\n"), "{text}");
+    }
+
+    #[test]
+    fn one_chart_per_design_variable() {
+        let (s, trace) = standard();
+        let series: Vec<DesignSample> = trace
+            .samples
+            .iter()
+            .map(DesignSample::from_sample)
+            .collect();
+        let charts = sim_charts(&s.pulse.id, &series);
+        let names: Vec<&str> = charts.iter().map(|(n, _)| *n).collect();
+        let expected: Vec<&str> = DesignVariables::TABLE.iter().map(|v| v.name).collect();
+        assert_eq!(names, expected);
+        assert!(charts[0].1.render_svg().unwrap().contains("seat displacement, fig17:3"));
+    }
+}
