@@ -15,6 +15,7 @@ pub mod candump;
 pub mod codec;
 pub mod dbc;
 pub mod decode;
+pub mod describe;
 pub mod docs;
 pub mod dynamic;
 pub mod frame;

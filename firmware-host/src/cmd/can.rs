@@ -12,12 +12,13 @@ use clap::Subcommand;
 use serde_json::json;
 use sled_can::clock::monotonic_to_realtime_ns;
 use sled_can::{Error as BusError, Filter, OpenOptions, Transport};
-use sled_protocol::busload::{BusTiming, Phase, Rates, bus_load};
+use sled_protocol::busload::{BusTiming, Rates};
+use sled_protocol::describe::{Budget, signals_text};
 use sled_protocol::candump::{format_line_ns, parse_frame, parse_line};
-use sled_protocol::{Database, DecodeStats, Frame};
+use sled_protocol::{Database, DecodeStats};
 use sled_units::{Dimension, Expected};
 
-use super::common::{self, Lines, outln};
+use super::common::{self, Lines};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -162,32 +163,6 @@ fn open_bus(bus: &str) -> anyhow::Result<Box<dyn Transport>> {
     sled_can::open(bus, &OpenOptions::default()).with_context(|| format!("cannot open {bus}"))
 }
 
-/// `Name=value unit` pairs of a decoded frame, or why it did not decode.
-fn describe(db: &Database, frame: &Frame) -> (Option<String>, String) {
-    match db.decode(frame) {
-        Ok(d) => {
-            let parts: Vec<String> = d
-                .signals
-                .iter()
-                .map(|s| {
-                    let v = match s.label {
-                        Some(l) => format!("{l}({})", s.raw),
-                        None if s.signal.is_integer() => s.raw.to_string(),
-                        None => format!("{}", s.value),
-                    };
-                    if s.signal.unit.is_empty() {
-                        format!("{}={v}", s.signal.name)
-                    } else {
-                        format!("{}={v} {}", s.signal.name, s.signal.unit)
-                    }
-                })
-                .collect();
-            (Some(d.message.name.clone()), parts.join(", "))
-        }
-        Err(e) => (None, e.to_string()),
-    }
-}
-
 fn dump(a: DumpArgs) -> anyhow::Result<ExitCode> {
     let filters = a
         .filters
@@ -233,7 +208,7 @@ fn dump(a: DumpArgs) -> anyhow::Result<ExitCode> {
         let open = match &db {
             None => out.line(&line)?,
             Some(db) => {
-                let (msg, text) = describe(db, &r.frame);
+                let (msg, text) = signals_text(db, &r.frame);
                 out.line(&format!(
                     "{line}\n    {} {text}",
                     msg.as_deref().unwrap_or("?")
@@ -334,7 +309,7 @@ fn decode(a: DecodeArgs) -> anyhow::Result<ExitCode> {
                         "message": d.message.name, "signals": sig});
                     out.line(&v.to_string())?
                 } else {
-                    let (_, text) = describe(&db, &entry.frame);
+                    let (_, text) = signals_text(&db, &entry.frame);
                     out.line(&format!("({t}) {} {}: {text}", entry.iface, d.message.name))?
                 }
             }
@@ -388,12 +363,10 @@ fn budget(a: BudgetArgs) -> anyhow::Result<ExitCode> {
         }
         rates.sample_rate_hz.insert(name, hz);
     }
-    let reports: Vec<_> = Phase::ALL
-        .iter()
-        .map(|p| bus_load(&db, timing, &rates, *p))
-        .collect();
+    let budget = Budget::of(&db, timing, &rates);
     if a.json {
-        let phases: Vec<_> = reports
+        let phases: Vec<_> = budget
+            .reports
             .iter()
             .map(|r| {
                 json!({
@@ -411,41 +384,7 @@ fn budget(a: BudgetArgs) -> anyhow::Result<ExitCode> {
         common::print(&(serde_json::to_string_pretty(&v)? + "\n"))?;
         return Ok(ExitCode::SUCCESS);
     }
-    let mut out = String::new();
-    outln!(
-        out,
-        "bus load, worst-case bit stuffing, {} kbit/s nominal / {} kbit/s data phase",
-        timing.nominal_bps / 1e3,
-        timing.data_bps / 1e3
-    );
-    for r in &reports {
-        outln!(out, "  {:<22} {:5.1} %", r.phase.name(), r.total * 100.0);
-    }
-    if let Some(shot) = reports.last() {
-        outln!(out, "\nshot phase by message:");
-        outln!(
-            out,
-            "  {:<22} {:>10} {:>10} {:>8}",
-            "message",
-            "frames/s",
-            "us/frame",
-            "load"
-        );
-        for m in &shot.rows {
-            outln!(
-                out,
-                "  {:<22} {:>10.1} {:>10.1} {:>7.2} %",
-                m.message,
-                m.frames_per_s,
-                m.frame_time_us,
-                m.load * 100.0
-            );
-        }
-        if shot.total >= 0.6 {
-            outln!(out, "\nwarning: the shot phase is above the 60 % budget");
-        }
-    }
-    common::print(&out)?;
+    common::print(&budget.text())?;
     Ok(ExitCode::SUCCESS)
 }
 
