@@ -181,6 +181,29 @@ impl ChannelCsv {
     }
 }
 
+impl ChannelCsv {
+    /// The table again with `values` in place of the value column: the
+    /// header and the time column as written, each value in the shortest
+    /// form that reads back to the same `f64` (with an exponent for tiny and
+    /// huge magnitudes, which keeps them short).
+    pub fn with_values(&self, values: &[f64]) -> String {
+        use std::fmt::Write as _;
+        let mut out = String::with_capacity(self.values.len() * 32);
+        if let Some(h) = &self.header {
+            out.push_str(h);
+            out.push('\n');
+        }
+        for (t, v) in self.time_text.iter().zip(values) {
+            _ = if *v != 0.0 && (v.abs() < 1e-4 || v.abs() >= 1e15) {
+                writeln!(out, "{t},{v:e}")
+            } else {
+                writeln!(out, "{t},{v}")
+            };
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,5 +269,28 @@ mod tests {
         let jitter = parse("0,0\n0.0001001,0\n0.0002,0\n0.0003,0\n").unwrap();
         let (_, warning) = jitter.sample_rate_hz().unwrap();
         assert!(warning.unwrap().contains("vary"));
+    }
+
+    #[test]
+    fn output_repeats_the_header_and_time_column() {
+        let c = parse("# a comment\ntime_s,accel_g\n\n0.0000,1\n0.0001, 2\n0.0002,3.5\n").unwrap();
+        assert_eq!(
+            c.with_values(&[9.0, 8.0, 7.25]),
+            "time_s,accel_g\n0.0000,9\n0.0001,8\n0.0002,7.25\n"
+        );
+        let tiny = c.with_values(&[5.551115123125783e-17, -0.0, 1e20]);
+        assert_eq!(
+            tiny,
+            "time_s,accel_g\n0.0000,5.551115123125783e-17\n0.0001,-0\n0.0002,1e20\n"
+        );
+        assert_eq!(
+            "5.551115123125783e-17".parse::<f64>().unwrap(),
+            5.551115123125783e-17
+        );
+        let c = parse("time_s,value [lbf]\n0,1\n0.0001,2\n0.0002,3\n").unwrap();
+        assert_eq!(
+            c.with_values(&[1.0, 2.0, 3.0]),
+            "time_s,value [lbf]\n0,1\n0.0001,2\n0.0002,3\n"
+        );
     }
 }

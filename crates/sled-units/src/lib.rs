@@ -29,6 +29,7 @@ pub mod constants;
 mod dimension;
 mod error;
 mod quantity;
+pub mod report_units;
 pub mod unit;
 
 /// Standard gravity, m/s²: the one copy every crate uses (also

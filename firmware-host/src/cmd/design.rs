@@ -21,7 +21,6 @@ use sled_design::tools::{
 };
 use sled_report::design_plot;
 use sled_report::plot::LineChart;
-use sled_units::{Dimension, Expected, STANDARD_GRAVITY_MPS2, UnitError};
 
 use super::common;
 
@@ -384,57 +383,12 @@ fn finish<T: Serialize>(
     Ok(ExitCode::SUCCESS)
 }
 
-// ---------------------------------------------------------------- quantities
-// Each value is read by `sled-units`; a plain number is in the report's unit
-// (the second argument). clap puts the option's name in front of the message.
-
-fn quantity(text: &str, unit: &str, expected: &Expected) -> Result<f64, String> {
-    sled_units::parse_in_or_bare(text, unit, expected).map_err(|e| e.to_string())
-}
-
-fn length_in(text: &str) -> Result<f64, String> {
-    quantity(text, "in", &Expected::dim(Dimension::LENGTH))
-}
-
-fn stress_psi(text: &str) -> Result<f64, String> {
-    let stress = Expected::described(Dimension::PRESSURE, "a stress (psi, ksi, MPa, GPa)", "psi");
-    quantity(text, "psi", &stress)
-}
-
-/// A weight; a mass (`5.6kg`) is taken as its weight under standard gravity.
-fn weight_lb(text: &str) -> Result<f64, String> {
-    let weight = Expected::described(Dimension::FORCE, "a weight (lb, N, or a mass in kg)", "lb");
-    match sled_units::parse_in_or_bare(text, "lbf", &weight) {
-        Err(e @ UnitError::WrongDimension { .. }) => {
-            let mass_kg = sled_units::parse_in_or_bare(text, "kg", &Expected::dim(Dimension::MASS))
-                .map_err(|_| e.to_string())?;
-            sled_units::convert_value(mass_kg * STANDARD_GRAVITY_MPS2, "N", "lbf")
-                .map_err(|e| e.to_string())
-        }
-        r => r.map_err(|e| e.to_string()),
-    }
-}
-
-fn velocity_in_s(text: &str) -> Result<f64, String> {
-    quantity(text, "in/s", &Expected::dim(Dimension::VELOCITY))
-}
-
-fn angle_rad(text: &str) -> Result<f64, String> {
-    quantity(text, "rad", &Expected::dim(Dimension::ANGLE))
-}
-
-fn time_s(text: &str) -> Result<f64, String> {
-    quantity(text, "s", &Expected::dim(Dimension::TIME))
-}
-
-fn rigidity_in_lb_per_rad(text: &str) -> Result<f64, String> {
-    let rigidity = Expected::described(
-        Dimension::MOMENT / Dimension::ANGLE,
-        "a torsional rigidity (in*lb/rad, N*m/rad)",
-        "in*lb/rad",
-    );
-    quantity(text, "in*lb/rad", &rigidity)
-}
+// Every value is read by `sled_units::report_units`: any unit of its
+// dimension, a plain number in the report's unit. clap puts the option's
+// name in front of the message.
+use sled_units::report_units::{
+    angle_rad, length_in, rigidity_in_lb_per_rad, stress_psi, time_s, velocity_in_s, weight_lb,
+};
 
 fn semi_axes_in(text: &str) -> Result<HeadShape, String> {
     let parts: Vec<&str> = text.split(',').collect();
@@ -443,10 +397,11 @@ fn semi_axes_in(text: &str) -> Result<HeadShape, String> {
             "\"{text}\": give three lengths half-breadth,half-height,depth (e.g. 3in,4.5in,4.5in)"
         ));
     };
+    let length = |t: &str| length_in(t).map_err(|e| e.to_string());
     let shape = HeadShape {
-        half_breadth_in: length_in(a)?,
-        half_height_in: length_in(b)?,
-        depth_in: length_in(c)?,
+        half_breadth_in: length(a)?,
+        half_height_in: length(b)?,
+        depth_in: length(c)?,
     };
     shape.validate().map_err(|e| e.to_string())?;
     Ok(shape)
@@ -457,49 +412,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn quantities_with_units() {
-        assert_eq!(length_in("0.125in").unwrap(), 0.125);
-        assert_eq!(length_in("0.125").unwrap(), 0.125);
-        assert!((length_in("3.175mm").unwrap() - 0.125).abs() < 1e-12);
-        assert_eq!(stress_psi("10e6psi").unwrap(), 1.0e7);
-        assert!((stress_psi("35ksi").unwrap() - 35_000.0).abs() < 1e-9);
-        assert_eq!(stress_psi("1e7").unwrap(), 1.0e7);
-        assert!((stress_psi("68.9476GPa").unwrap() / 1.0e7 - 1.0).abs() < 1e-6);
-        assert!((velocity_in_s("8.8138m/s").unwrap() - 347.0).abs() < 1e-3);
-        assert!((angle_rad("180deg").unwrap() - std::f64::consts::PI).abs() < 1e-12);
-        assert!((time_s("5us").unwrap() - 5e-6).abs() < 1e-18);
-        assert_eq!(length_in("-1in").unwrap(), -1.0);
-        assert!((rigidity_in_lb_per_rad("50000 in*lb/rad").unwrap() - 50_000.0).abs() < 1e-9);
-        assert!((rigidity_in_lb_per_rad("5649.24N*m/rad").unwrap() - 50_000.0).abs() < 0.1);
-    }
-
-    #[test]
-    fn wrong_units_are_named() {
-        let err = length_in("3psi").unwrap_err();
-        assert_eq!(
-            err, "expected a length (in, mm, m), got a pressure (`3psi`)",
-            "{err}"
-        );
-        let err = stress_psi("abc").unwrap_err();
-        assert!(err.contains("is not a number with a unit"), "{err}");
-        let err = weight_lb("3in").unwrap_err();
-        assert!(
-            err.contains("expected a weight (lb, N, or a mass in kg)"),
-            "{err}"
-        );
-        let err = time_s("5").map(|t| t == 5.0);
-        assert_eq!(err, Ok(true), "a plain number is in the report's unit");
-        assert!(semi_axes_in("3in,4in").is_err());
-    }
-
-    #[test]
-    fn weights_and_masses() {
-        assert_eq!(weight_lb("12.3lb").unwrap(), 12.3);
-        assert_eq!(weight_lb("12.3").unwrap(), 12.3);
-        assert!((weight_lb("54.7N").unwrap() - 12.297).abs() < 1e-3);
-        // A mass in kg is its weight under standard gravity.
-        assert!((weight_lb("5.6kg").unwrap() - 5.6 / 0.453_592_37).abs() < 1e-9);
-        assert!((velocity_in_s("20mph").unwrap() - 352.0).abs() < 1e-9);
-        assert!((stress_psi("240MPa").unwrap() - 34_809.0).abs() < 1.0);
+    fn semi_axes_need_three_lengths() {
+        let s = semi_axes_in("3in,4.5in,114.3mm").unwrap();
+        assert_eq!((s.half_breadth_in, s.half_height_in), (3.0, 4.5));
+        assert!((s.depth_in - 4.5).abs() < 1e-12);
+        assert!(semi_axes_in("3in,4in").unwrap_err().contains("give three lengths"));
+        assert!(semi_axes_in("3in,4in,5psi").unwrap_err().contains("expected a length"));
     }
 }

@@ -14,9 +14,9 @@
 //! full precision. Warnings (a sample rate low for the class, a shortened
 //! padding, uneven steps) go to standard error. The table is read by
 //! `sled_analysis::channel_csv` (in a library, where the fuzz target
-//! `filter_csv` reaches it); this module adds the file's name and writes.
+//! `filter_csv` reaches it), and written again by `ChannelCsv::with_values`;
+//! this module adds the file's name and writes.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -26,7 +26,7 @@ use sled_analysis::cfc::{
     Cfc, Convention, EndTreatment, Extension, FilterOptions, Filtered, PadLength, StartUp,
     filter_cfc,
 };
-use sled_analysis::channel_csv::{self, ChannelCsv};
+use sled_analysis::channel_csv;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -170,24 +170,6 @@ fn options(args: &Args) -> anyhow::Result<FilterOptions> {
     })
 }
 
-fn render_csv(channel: &ChannelCsv, values: &[f64]) -> String {
-    let mut out = String::with_capacity(channel.values.len() * 32);
-    if let Some(h) = &channel.header {
-        out.push_str(h);
-        out.push('\n');
-    }
-    for (t, v) in channel.time_text.iter().zip(values) {
-        // Writing to a String cannot fail. Both forms are the shortest that
-        // reads back to the same f64; the exponent keeps tiny values short.
-        let _ = if *v != 0.0 && (v.abs() < 1e-4 || v.abs() >= 1e15) {
-            writeln!(out, "{t},{v:e}")
-        } else {
-            writeln!(out, "{t},{v}")
-        };
-    }
-    out
-}
-
 /// What `--json` prints.
 #[derive(Debug, Serialize)]
 struct Summary<'a> {
@@ -224,7 +206,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    let csv = render_csv(&channel, &filtered.values);
+    let csv = channel.with_values(&filtered.values);
     match &args.out {
         None => super::common::print(&csv)?,
         Some(path) => {
@@ -268,31 +250,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn output_repeats_the_header_and_time_column() {
-        let c =
-            channel_csv::parse("# a comment\ntime_s,accel_g\n\n0.0000,1\n0.0001, 2\n0.0002,3.5\n")
-                .unwrap();
-        assert_eq!(
-            render_csv(&c, &[9.0, 8.0, 7.25]),
-            "time_s,accel_g\n0.0000,9\n0.0001,8\n0.0002,7.25\n"
-        );
-        let tiny = render_csv(&c, &[5.551115123125783e-17, -0.0, 1e20]);
-        assert_eq!(
-            tiny,
-            "time_s,accel_g\n0.0000,5.551115123125783e-17\n0.0001,-0\n0.0002,1e20\n"
-        );
-        assert_eq!(
-            "5.551115123125783e-17".parse::<f64>().unwrap(),
-            5.551115123125783e-17
-        );
-        let c = channel_csv::parse("time_s,value [lbf]\n0,1\n0.0001,2\n0.0002,3\n").unwrap();
-        assert_eq!(
-            render_csv(&c, &[1.0, 2.0, 3.0]),
-            "time_s,value [lbf]\n0,1\n0.0001,2\n0.0002,3\n"
-        );
-    }
 
     #[test]
     fn pad_lengths_carry_units() {
