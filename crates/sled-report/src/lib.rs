@@ -26,6 +26,7 @@ pub mod replay;
 pub mod shot;
 pub mod signal;
 pub mod sim;
+pub mod summary;
 
 use std::path::{Path, PathBuf};
 

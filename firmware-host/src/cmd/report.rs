@@ -81,100 +81,6 @@ impl AnalysisArgs {
     }
 }
 
-/// The report's summary lines (also used by `sledctl replay --out`).
-pub fn summary_lines(report: &sled_report::Report, out: &mut String) {
-    let e = &report.ending;
-    outln!(
-        out,
-        "test {} ({}, seat {}): {}{}",
-        report.test.test_id,
-        report.test.pulse,
-        report.test.seat,
-        e.outcome,
-        e.reason
-            .as_ref()
-            .map(|r| format!(" ({r})"))
-            .unwrap_or_default()
-    );
-    outln!(out, "  record: {}", e.summary);
-    if e.lost_messages > 0 {
-        outln!(out, "  lost messages: {}", e.lost_messages);
-    }
-    match &report.pulse_acceptance {
-        Some(a) => {
-            let v = &a.verdict;
-            outln!(
-                out,
-                "  pulse acceptance ({}): {} (peak {:.2} g, rise {:.4} s, ΔV {:.2} m/s)",
-                a.rule,
-                v.word(),
-                v.peak_g,
-                v.rise_time_s,
-                v.delta_v_mps
-            );
-        }
-        None => outln!(out, "  pulse acceptance: not judged"),
-    }
-    for c in &report.channels {
-        let Some(p) = c.peak else { continue };
-        let score = |x: &Option<sled_report::analysis::ComparisonInfo>| {
-            x.as_ref()
-                .map(|x| {
-                    format!(
-                        "{:+.1} %, R {:.3}",
-                        x.peak_difference_pct.unwrap_or(f64::NAN),
-                        x.rating.total
-                    )
-                })
-                .unwrap_or_else(|| "-".into())
-        };
-        outln!(
-            out,
-            "  {:<20} peak {:>10.4} {:<4} at {:>6.1} ms   prediction {:<18} lockstep {}",
-            c.name,
-            p.value,
-            c.unit,
-            p.time_ms,
-            score(&c.prediction),
-            score(&c.lockstep)
-        );
-    }
-    if let Some(h) = &report.hic {
-        outln!(
-            out,
-            "  HIC15 {:.0}, HIC36 {:.0}",
-            h.hic15.value,
-            h.hic36.value
-        );
-    }
-    for l in report.limits.iter().filter(|l| !l.passed) {
-        outln!(
-            out,
-            "  limit exceeded: {} ({}) {:.1} {} against {:.1} {}",
-            l.output,
-            l.source,
-            l.peak.value,
-            l.unit,
-            l.limit,
-            l.unit
-        );
-    }
-    if let Some(h) = &report.head_impact {
-        for c in &h.checks {
-            outln!(
-                out,
-                "  head velocity ({}) {:.0} in/s against {:.0} in/s (foam {}, {} in): {}",
-                c.source,
-                c.head_velocity_in_s,
-                h.limiting_velocity_in_s,
-                h.foam,
-                h.thickness_in,
-                if c.exceeds { "exceeds" } else { "within" }
-            );
-        }
-    }
-}
-
 /// The JSON object: the report's numbers plus the files written.
 pub fn json(
     report: &sled_report::Report,
@@ -196,8 +102,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ))?;
         return Ok(ExitCode::SUCCESS);
     }
-    let mut out = String::new();
-    summary_lines(&report, &mut out);
+    let mut out = report.summary_text();
     outln!(
         out,
         "wrote {} figures (SVG and PNG) in {}",
