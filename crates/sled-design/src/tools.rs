@@ -58,15 +58,7 @@ impl LoadLimiterReport {
         _ = writeln!(
             out,
             "  inputs: n = {}, mu = {}, d = {} in, c = {} in, t = {} in, r = {} in, E = {} psi, Syp = {} psi, b = {} in",
-            i.n,
-            i.mu,
-            i.d_in,
-            i.c_in,
-            i.t_in,
-            i.r_in,
-            i.e_psi,
-            i.syp_psi,
-            i.b_in
+            i.n, i.mu, i.d_in, i.c_in, i.t_in, i.r_in, i.e_psi, i.syp_psi, i.b_in
         );
         let t = self.terms;
         let rows: [(&str, f64, &str); 12] = [
@@ -758,7 +750,10 @@ mod tests {
         let setup = HeadImpactSetup::new(&request()).unwrap();
         let limit = Limit::compute(&setup, &setup.cushion(6.0).unwrap(), Some(2000.0)).unwrap();
         let text = limit.text();
-        assert!(text.contains("Limiting velocity of a 6 in cushion:"), "{text}");
+        assert!(
+            text.contains("Limiting velocity of a 6 in cushion:"),
+            "{text}"
+        );
         assert!(text.contains("EXCEEDS the limit"), "{text}");
         let curve = Curve::compute(&setup, curves::DesignCurve::Fig159).unwrap();
         let text = curve.text();

@@ -246,9 +246,10 @@ mod tests {
             refused: 1,
             ..PlayStats::default()
         };
-        let mut left_out = LeftOut::default();
-        left_out.total = 2;
-        left_out.by_message.insert("HOST_Heartbeat".into(), 2);
+        let left_out = LeftOut {
+            total: 2,
+            by_message: [("HOST_Heartbeat".to_string(), 2)].into(),
+        };
         let played = Played {
             log: Path::new("x.mcap"),
             bus: "vbus:t",
@@ -261,11 +262,23 @@ mod tests {
             realtime: String::new(),
         };
         let text = played.text();
-        assert!(text.starts_with("played 10 frames in 0.000 s onto vbus:t;"), "{text}");
+        assert!(
+            text.starts_with("played 10 frames in 0.000 s onto vbus:t;"),
+            "{text}"
+        );
         assert!(text.contains("note: 1 frames refused by the bus"), "{text}");
-        assert!(text.contains("left out 2 frames the host sent (2 HOST_Heartbeat)"), "{text}");
-        assert!(text.contains("note: 3 recorded error frames not replayed"), "{text}");
-        assert!(text.ends_with("note: the record ended truncated: cut short\n"), "{text}");
+        assert!(
+            text.contains("left out 2 frames the host sent (2 HOST_Heartbeat)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("note: 3 recorded error frames not replayed"),
+            "{text}"
+        );
+        assert!(
+            text.ends_with("note: the record ended truncated: cut short\n"),
+            "{text}"
+        );
         assert_eq!(played.json()["frames_sent"], 10);
     }
 }

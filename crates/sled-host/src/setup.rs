@@ -255,7 +255,9 @@ mod tests {
 
     #[test]
     fn errors_say_what_was_read_then_each_cause() {
-        let e = rig(Path::new("/nonexistent/rig.toml")).unwrap_err().to_string();
+        let e = rig(Path::new("/nonexistent/rig.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(
             e.starts_with("rig `/nonexistent/rig.toml`: cannot read /nonexistent/rig.toml: "),
             "{e}"

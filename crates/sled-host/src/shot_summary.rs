@@ -115,10 +115,7 @@ pub fn summary(r: &ShotResult, report: Option<&Path>, report_error: Option<&str>
         _ = writeln!(
             o,
             "  {:20} {:>12} {:>12} {:>12}",
-            "channel",
-            "measured",
-            "simulated",
-            "predicted"
+            "channel", "measured", "simulated", "predicted"
         );
         let f = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.1}"));
         for p in &r.peaks {
@@ -313,7 +310,11 @@ mod tests {
             peaks: vec![("belt_load".into(), 1234.4, "lbf".into())],
             overruns: 0,
         };
-        assert!(live_line(&s).ends_with("g  belt_load 1234 lbf"), "{}", live_line(&s));
+        assert!(
+            live_line(&s).ends_with("g  belt_load 1234 lbf"),
+            "{}",
+            live_line(&s)
+        );
         s.overruns = 2;
         assert!(live_line(&s).ends_with("  overruns 2"));
     }

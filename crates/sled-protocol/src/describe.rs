@@ -76,10 +76,7 @@ impl Budget {
             _ = writeln!(
                 out,
                 "  {:<22} {:>10} {:>10} {:>8}",
-                "message",
-                "frames/s",
-                "us/frame",
-                "load"
+                "message", "frames/s", "us/frame", "load"
             );
             for m in &shot.rows {
                 _ = writeln!(
@@ -94,7 +91,8 @@ impl Budget {
             if shot.total >= SHOT_BUDGET {
                 _ = writeln!(out, "\nwarning: the shot phase is above the 60 % budget");
             }
-        }        out
+        }
+        out
     }
 }
 
@@ -117,7 +115,10 @@ mod tests {
             data_bps: 10e3,
         };
         let over = Budget::of(db, slow, &Rates::default()).text();
-        assert!(over.ends_with("\nwarning: the shot phase is above the 60 % budget\n"), "{over}");
+        assert!(
+            over.ends_with("\nwarning: the shot phase is above the 60 % budget\n"),
+            "{over}"
+        );
     }
 
     #[test]

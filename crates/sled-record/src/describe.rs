@@ -20,7 +20,7 @@ use crate::{Ending, Listing, Peak, Record, Result, Series, SignalKind};
 pub fn info_json(rec: &Record) -> serde_json::Value {
     let spec = rec.spec();
     let integrity = rec.integrity();
-json!({
+    json!({
         "path": rec.path(),
         "test_id": spec.test_id,
         "rig": spec.rig,
@@ -207,7 +207,7 @@ pub fn info_text(rec: &Record) -> String {
 
 /// What `log list --json` prints: one object per record, or why it is not listed.
 pub fn list_json(entries: &[Result<Listing>]) -> Vec<serde_json::Value> {
-entries
+    entries
         .iter()
         .map(|e| match e {
             Ok(l) => {
@@ -341,7 +341,6 @@ fn peaks_cell(l: &Listing) -> String {
         measured.join(", ")
     }
 }
-
 
 // ---------------------------------------------------------------- missing samples
 

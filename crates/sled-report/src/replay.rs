@@ -223,28 +223,18 @@ impl ReplayReport {
             _ = writeln!(
                 out,
                 "  changed {}: {} {} -> {} {}",
-                c.code,
-                c.recorded,
-                c.unit,
-                c.new,
-                c.unit
+                c.code, c.recorded, c.unit, c.new, c.unit
             );
         }
         _ = writeln!(
             out,
             "  input {}: {} samples, {:.4} s to {:.4} s",
-            self.input,
-            self.replayed.samples,
-            self.replayed.start_s,
-            self.replayed.end_s
+            self.input, self.replayed.samples, self.replayed.start_s, self.replayed.end_s
         );
         _ = writeln!(
             out,
             "  {:<20} {:>26} {:>26} {:>9}",
-            "design variable",
-            "recorded lockstep",
-            "replay",
-            "diff"
+            "design variable", "recorded lockstep", "replay", "diff"
         );
         for p in &self.peaks {
             let fmt = |x: Option<TimedPeak>| {

@@ -71,20 +71,14 @@ impl Report {
             _ = writeln!(
                 out,
                 "  HIC15 {:.0}, HIC36 {:.0}",
-                h.hic15.value,
-                h.hic36.value
+                h.hic15.value, h.hic36.value
             );
         }
         for l in self.limits.iter().filter(|l| !l.passed) {
             _ = writeln!(
                 out,
                 "  limit exceeded: {} ({}) {:.1} {} against {:.1} {}",
-                l.output,
-                l.source,
-                l.peak.value,
-                l.unit,
-                l.limit,
-                l.unit
+                l.output, l.source, l.peak.value, l.unit, l.limit, l.unit
             );
         }
         if let Some(h) = &self.head_impact {
@@ -126,12 +120,16 @@ mod tests {
         let report = analyze(&shot, &ReportOptions::default()).unwrap();
         let text = report.summary_text();
         assert!(text.starts_with("test fixture-summary ("), "{text}");
-        assert!(text.lines().nth(1).unwrap().starts_with("  record: "), "{text}");
+        assert!(
+            text.lines().nth(1).unwrap().starts_with("  record: "),
+            "{text}"
+        );
         assert!(text.contains("  pulse acceptance"), "{text}");
         assert!(
-            text.lines().any(|l| l.trim_start().starts_with("belt_load ")
-                && l.contains(" peak ")
-                && l.contains("lockstep")),
+            text.lines()
+                .any(|l| l.trim_start().starts_with("belt_load ")
+                    && l.contains(" peak ")
+                    && l.contains("lockstep")),
             "{text}"
         );
         assert!(text.ends_with('\n'));

@@ -25,10 +25,7 @@ pub fn sim_text(s: &Setup, run: RunNames, trace: &Trace, wall_s: f64) -> String 
     _ = writeln!(
         out,
         "              peak {:.2} G, duration {:.4} s, rise {:.4} s, ΔV {:.1} ft/s",
-        sum.peak_g,
-        sum.duration_s,
-        sum.rise_time_s,
-        sum.delta_v_fps
+        sum.peak_g, sum.duration_s, sum.rise_time_s, sum.delta_v_fps
     );
     _ = writeln!(
         out,
@@ -60,15 +57,12 @@ pub fn sim_text(s: &Setup, run: RunNames, trace: &Trace, wall_s: f64) -> String 
     _ = writeln!(
         out,
         "scenario      QUO {}, belt slack {} in, {restraint}",
-        s.scenario.quo,
-        s.scenario.belt_slack_in
+        s.scenario.quo, s.scenario.belt_slack_in
     );
     _ = writeln!(
         out,
         "run           {} seat, {}, {} s",
-        run.seat_law,
-        run.method,
-        run.t_end_s
+        run.seat_law, run.method, run.t_end_s
     );
     _ = writeln!(out);
     _ = writeln!(out, "{:34} {:>12}  {:>9}", "design variable", "peak", "at");
@@ -96,10 +90,7 @@ pub fn sim_text(s: &Setup, run: RunNames, trace: &Trace, wall_s: f64) -> String 
     _ = writeln!(
         out,
         "{} steps ({} rejected), {} evaluations, {:.4} s wall",
-        trace.stats.steps,
-        trace.stats.rejected,
-        trace.stats.evals,
-        wall_s
+        trace.stats.steps, trace.stats.rejected, trace.stats.evals, wall_s
     );
     out
 }
@@ -133,13 +124,7 @@ pub fn sweep_text(doc: &SweepDoc, out: Option<&Path>) -> String {
     _ = writeln!(
         s,
         "{:<w$} {:>9} {:>8} {:>9} {:>9} {:>8} {:>8}",
-        "case",
-        "seat in",
-        "belt lb",
-        "horiz lb",
-        "pelvis G",
-        "head ips",
-        "failed"
+        "case", "seat in", "belt lb", "horiz lb", "pelvis G", "head ips", "failed"
     );
     for c in &doc.cases {
         match &c.peaks {
@@ -159,30 +144,26 @@ pub fn sweep_text(doc: &SweepDoc, out: Option<&Path>) -> String {
                         .unwrap_or_else(|| "-".into())
                 );
             }
-            None => _ = writeln!(
-                s,
-                "{:<w$} error: {}",
-                c.label,
-                c.error.as_deref().unwrap_or("")
-            ),
+            None => {
+                _ = writeln!(
+                    s,
+                    "{:<w$} error: {}",
+                    c.label,
+                    c.error.as_deref().unwrap_or("")
+                )
+            }
         }
     }
     _ = writeln!(
         s,
         "{} cases ({} failed) in {:.2} s on {} thread(s); {:.4} s of a thread per case",
-        doc.cases_run,
-        doc.cases_failed,
-        doc.wall_time_s,
-        doc.threads,
-        doc.per_case_mean_s
+        doc.cases_run, doc.cases_failed, doc.wall_time_s, doc.threads, doc.per_case_mean_s
     );
     if let Some(b) = doc.baseline {
         _ = writeln!(
             s,
             "baseline: the standard case alone {:.4} s (median of {}); the sweep took {:.1} of them",
-            b.median_s,
-            b.runs,
-            b.sweep_ratio
+            b.median_s, b.runs, b.sweep_ratio
         );
     }
     if let Some(dir) = out {
@@ -299,6 +280,12 @@ mod tests {
         let names: Vec<&str> = charts.iter().map(|(n, _)| *n).collect();
         let expected: Vec<&str> = DesignVariables::TABLE.iter().map(|v| v.name).collect();
         assert_eq!(names, expected);
-        assert!(charts[0].1.render_svg().unwrap().contains("seat displacement, fig17:3"));
+        assert!(
+            charts[0]
+                .1
+                .render_svg()
+                .unwrap()
+                .contains("seat displacement, fig17:3")
+        );
     }
 }

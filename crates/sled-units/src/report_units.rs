@@ -5,7 +5,9 @@
 //! value it is given through these (one place for the design tools' units;
 //! its `--help` lists the same).
 
-use crate::{Dimension, Expected, STANDARD_GRAVITY_MPS2, UnitError, convert_value, parse_in_or_bare};
+use crate::{
+    Dimension, Expected, STANDARD_GRAVITY_MPS2, UnitError, convert_value, parse_in_or_bare,
+};
 
 /// A length, in.
 pub fn length_in(text: &str) -> Result<f64, UnitError> {
@@ -24,8 +26,8 @@ pub fn weight_lb(text: &str) -> Result<f64, UnitError> {
     let weight = Expected::described(Dimension::FORCE, "a weight (lb, N, or a mass in kg)", "lb");
     match parse_in_or_bare(text, "lbf", &weight) {
         Err(e @ UnitError::WrongDimension { .. }) => {
-            let mass_kg = parse_in_or_bare(text, "kg", &Expected::dim(Dimension::MASS))
-                .map_err(|_| e)?;
+            let mass_kg =
+                parse_in_or_bare(text, "kg", &Expected::dim(Dimension::MASS)).map_err(|_| e)?;
             convert_value(mass_kg * STANDARD_GRAVITY_MPS2, "N", "lbf")
         }
         r => r,
@@ -92,7 +94,11 @@ mod tests {
             err.contains("expected a weight (lb, N, or a mass in kg)"),
             "{err}"
         );
-        assert_eq!(time_s("5").unwrap(), 5.0, "a plain number is in the report's unit");
+        assert_eq!(
+            time_s("5").unwrap(),
+            5.0,
+            "a plain number is in the report's unit"
+        );
     }
 
     #[test]

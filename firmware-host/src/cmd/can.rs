@@ -13,8 +13,8 @@ use serde_json::json;
 use sled_can::clock::monotonic_to_realtime_ns;
 use sled_can::{Error as BusError, Filter, OpenOptions, Transport};
 use sled_protocol::busload::{BusTiming, Rates};
-use sled_protocol::describe::{Budget, signals_text};
 use sled_protocol::candump::{format_line_ns, parse_frame, parse_line};
+use sled_protocol::describe::{Budget, signals_text};
 use sled_protocol::{Database, DecodeStats};
 use sled_units::{Dimension, Expected};
 

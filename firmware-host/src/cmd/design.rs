@@ -416,7 +416,15 @@ mod tests {
         let s = semi_axes_in("3in,4.5in,114.3mm").unwrap();
         assert_eq!((s.half_breadth_in, s.half_height_in), (3.0, 4.5));
         assert!((s.depth_in - 4.5).abs() < 1e-12);
-        assert!(semi_axes_in("3in,4in").unwrap_err().contains("give three lengths"));
-        assert!(semi_axes_in("3in,4in,5psi").unwrap_err().contains("expected a length"));
+        assert!(
+            semi_axes_in("3in,4in")
+                .unwrap_err()
+                .contains("give three lengths")
+        );
+        assert!(
+            semi_axes_in("3in,4in,5psi")
+                .unwrap_err()
+                .contains("expected a length")
+        );
     }
 }

@@ -122,7 +122,10 @@ fn to_bus(args: &Args, bus_spec: &str) -> anyhow::Result<ExitCode> {
         realtime: grant.to_string(),
     };
     if args.json {
-        print(&format!("{}\n", serde_json::to_string_pretty(&played.json())?))?;
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&played.json())?
+        ))?;
     } else {
         print(&played.text())?;
     }

@@ -17,8 +17,8 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use sled_host::plan::Plan;
 use sled_host::rt::RtRequest;
-use sled_host::shot_summary;
 use sled_host::runner::{LiveStatus, Observer, Outcome, RunOptions, ShotResult};
+use sled_host::shot_summary;
 use sled_record::Level;
 
 use super::common;
