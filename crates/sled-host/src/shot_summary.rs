@@ -13,7 +13,7 @@ use sled_record::describe::gaps_lines;
 use crate::plan::Plan;
 use crate::preshot::ChannelZero;
 use crate::runner::{LiveStatus, Outcome, ShotResult};
-use crate::tune::TuneShot;
+use crate::tune::{TuneResult, TuneShot};
 
 /// One channel's peaks in the JSON.
 #[derive(Debug, Serialize)]
@@ -238,6 +238,78 @@ pub fn tune_shot_line(s: &TuneShot) -> String {
     )
 }
 
+/// The JSON object of `tune --json`: whether it converged, each shot, the
+/// learned command's file, and why it stopped.
+pub fn tune_json(r: &TuneResult) -> serde_json::Value {
+    let shots: Vec<serde_json::Value> = r
+        .shots
+        .iter()
+        .map(|s| {
+            serde_json::json!({
+                "shot": s.shot,
+                "outcome": s.result.outcome_word(),
+                "abort_reason": s.result.abort_reason(),
+                "record": s.result.record,
+                "rms_error_g": s.rms_error_g,
+                "peak_error_g": s.peak_error_g,
+                "accepted": s.accepted,
+                "flew_learned": s.flew_learned,
+                "acceptance": s.result.acceptance,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "converged": r.converged,
+        "shots": shots,
+        "learned": r.learned,
+        "stopped": r.stopped,
+    })
+}
+
+/// What `tune` prints at the end: converged or not, a line per shot, why it
+/// stopped, where the learned command is.
+pub fn tune_text(r: &TuneResult) -> String {
+    let mut o = String::new();
+    _ = writeln!(
+        o,
+        "tuning {} after {} shot(s)",
+        if r.converged {
+            "CONVERGED: the measured pulse meets its acceptance rule"
+        } else {
+            "did NOT converge"
+        },
+        r.shots.len()
+    );
+    for s in &r.shots {
+        _ = writeln!(
+            o,
+            "  shot {}: {}, RMS error {:.3} g, peak error {:.3} g, {} — {}",
+            s.shot,
+            s.result.outcome_word(),
+            s.rms_error_g,
+            s.peak_error_g,
+            if s.accepted {
+                "accepted"
+            } else {
+                "not accepted"
+            },
+            s.result
+                .record
+                .as_ref()
+                .map_or("no record".to_string(), |p| p.display().to_string())
+        );
+    }
+    if let Some(why) = &r.stopped {
+        _ = writeln!(o, "  stopped: {why}");
+    }
+    _ = writeln!(
+        o,
+        "  learned command: {} (used by later `sledctl run`s)",
+        r.learned.display()
+    );
+    o
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -278,6 +350,33 @@ mod tests {
         let declined = summary(&ended(Outcome::Declined), Some(Path::new("r.html")), None);
         assert!(declined.starts_with("shot declined: nothing was sent to the rig\n"));
         assert!(declined.ends_with("  report: r.html\n"), "{declined}");
+    }
+
+    #[test]
+    fn tuning_says_whether_it_converged_and_each_shot() {
+        let r = TuneResult {
+            shots: vec![TuneShot {
+                shot: 1,
+                result: ended(Outcome::Completed),
+                rms_error_g: 0.25,
+                peak_error_g: 0.5,
+                accepted: true,
+                flew_learned: false,
+            }],
+            converged: true,
+            learned: "logs/learned/x.json".into(),
+            stopped: None,
+        };
+        assert_eq!(
+            tune_text(&r),
+            "tuning CONVERGED: the measured pulse meets its acceptance rule after 1 shot(s)\n  \
+             shot 1: completed, RMS error 0.250 g, peak error 0.500 g, accepted — no record\n  \
+             learned command: logs/learned/x.json (used by later `sledctl run`s)\n"
+        );
+        let v = tune_json(&r);
+        assert_eq!(v["converged"], true);
+        assert_eq!(v["shots"][0]["outcome"], "completed");
+        assert!(tune_shot_line(&r.shots[0]).ends_with("not judged (flew the profiler's command)"));
     }
 
     #[test]

@@ -15,9 +15,10 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use sled_host::runner::Observer;
+use sled_host::shot_summary;
 use sled_host::tune::{TuneOptions, tune};
 
-use super::common::{self, outln};
+use super::common;
 use super::shot::{self, ShotOptions, Terminal};
 
 #[derive(Debug, clap::Args)]
@@ -92,70 +93,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
         ExitCode::from(4)
     };
     if args.shot.json {
-        let shots: Vec<serde_json::Value> = r
-            .shots
-            .iter()
-            .map(|s| {
-                serde_json::json!({
-                    "shot": s.shot,
-                    "outcome": s.result.outcome_word(),
-                    "abort_reason": s.result.abort_reason(),
-                    "record": s.result.record,
-                    "rms_error_g": s.rms_error_g,
-                    "peak_error_g": s.peak_error_g,
-                    "accepted": s.accepted,
-                    "flew_learned": s.flew_learned,
-                    "acceptance": s.result.acceptance,
-                })
-            })
-            .collect();
-        let v = serde_json::json!({
-            "converged": r.converged,
-            "shots": shots,
-            "learned": r.learned,
-            "stopped": r.stopped,
-        });
+        let v = shot_summary::tune_json(&r);
         common::print(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
     } else {
-        let mut o = String::new();
-        outln!(
-            o,
-            "tuning {} after {} shot(s)",
-            if r.converged {
-                "CONVERGED: the measured pulse meets its acceptance rule"
-            } else {
-                "did NOT converge"
-            },
-            r.shots.len()
-        );
-        for s in &r.shots {
-            outln!(
-                o,
-                "  shot {}: {}, RMS error {:.3} g, peak error {:.3} g, {} — {}",
-                s.shot,
-                s.result.outcome_word(),
-                s.rms_error_g,
-                s.peak_error_g,
-                if s.accepted {
-                    "accepted"
-                } else {
-                    "not accepted"
-                },
-                s.result
-                    .record
-                    .as_ref()
-                    .map_or("no record".to_string(), |p| p.display().to_string())
-            );
-        }
-        if let Some(why) = &r.stopped {
-            outln!(o, "  stopped: {why}");
-        }
-        outln!(
-            o,
-            "  learned command: {} (used by later `sledctl run`s)",
-            r.learned.display()
-        );
-        common::print(&o)?;
+        common::print(&shot_summary::tune_text(&r))?;
     }
     Ok(code)
 }
