@@ -34,9 +34,9 @@ pub mod rt;
 pub mod runner;
 pub mod rx;
 pub mod scenario;
-pub mod signal;
 pub mod setup;
 pub mod shot_summary;
+pub mod signal;
 pub mod tune;
 
 pub use error::{HostError, Result};
