@@ -48,16 +48,9 @@ pub struct LockstepSummary {
 /// The base name and unit of each design variable, in
 /// [`DesignVariables::NAMES`] order (`belt_load`, `lbf`).
 pub fn design_signals() -> Vec<(String, String)> {
-    DesignVariables::NAMES
+    DesignVariables::signals()
         .iter()
-        .map(|n| {
-            let (base, unit) = n.rsplit_once('_').unwrap_or((n, "1"));
-            let unit = match unit {
-                "ips" => "in/s",
-                other => other,
-            };
-            (base.to_string(), unit.to_string())
-        })
+        .map(|(n, u)| (n.to_string(), u.to_string()))
         .collect()
 }
 

@@ -150,15 +150,6 @@ pub fn canonical_test_bytes(test: &TestConfig) -> Vec<u8> {
     s.into_bytes()
 }
 
-fn unit_of_design(name: &str) -> &'static str {
-    match name {
-        "seat_displacement" | "pelvis_displacement" | "belt_stretch" => "in",
-        "pelvis_decel" => "g",
-        "head_velocity" => "in/s",
-        _ => "lbf",
-    }
-}
-
 impl Plan {
     /// Builds the plan; an error names the file and the problem.
     pub fn build(req: PlanRequest) -> Result<Plan> {
@@ -489,7 +480,10 @@ fn prediction_warnings(p: &Prediction, channels: &ChannelMap, test: &TestConfig)
         let Some(pk) = by_name.get(sim.name()) else {
             continue;
         };
-        let Ok(v) = convert_value(pk.value, unit_of_design(&pk.name), &ch.config.unit) else {
+        let Some(unit) = sled_model::DesignVariables::signal_unit(&pk.name) else {
+            continue;
+        };
+        let Ok(v) = convert_value(pk.value, unit, &ch.config.unit) else {
             continue;
         };
         let fs = ch.config.full_scale;
@@ -517,7 +511,9 @@ fn prediction_warnings(p: &Prediction, channels: &ChannelMap, test: &TestConfig)
         let Some(pk) = by_name.get(out.name()) else {
             continue;
         };
-        let unit = unit_of_design(&pk.name);
+        let Some(unit) = sled_model::DesignVariables::signal_unit(&pk.name) else {
+            continue;
+        };
         let Ok(v_si) = sled_units::Unit::parse(unit).map(|u| u.to_si(pk.value)) else {
             continue;
         };

@@ -136,19 +136,10 @@ fn design_value(o: &Outputs, output: SimOutput) -> f64 {
 }
 
 /// The unit a design variable is in (`sled_model::DesignVariables`).
-fn design_unit(output: SimOutput) -> &'static str {
-    match output {
-        SimOutput::SeatDisplacement | SimOutput::PelvisDisplacement | SimOutput::BeltStretch => {
-            "in"
-        }
-        SimOutput::BeltLoad
-        | SimOutput::FrontLegVertical
-        | SimOutput::RearLegVertical
-        | SimOutput::HorizontalSeat
-        | SimOutput::HarnessLoad => "lbf",
-        SimOutput::PelvisDecel => "g",
-        SimOutput::HeadVelocity => "in/s",
-    }
+/// The unit the simulator gives `output` in (`sled_model::DesignVariables::signals`).
+fn design_unit(output: SimOutput) -> Result<&'static str, Error> {
+    sled_model::DesignVariables::signal_unit(output.name())
+        .ok_or_else(|| Error::Config(format!("no simulator output `{}`", output.name())))
 }
 
 /// The built-in mapping by channel name.
@@ -231,7 +222,7 @@ pub fn pick(ch: &ChannelConfig, src: &OutputSource) -> Result<Pick, Error> {
         }
         OutputSource::Sim { output, sign } => Ok(Pick::Design {
             output,
-            factor: conv(design_unit(output), sign)?,
+            factor: conv(design_unit(output)?, sign)?,
         }),
         OutputSource::Zero => Ok(Pick::Zero),
     }

@@ -444,6 +444,33 @@ impl DesignVariables {
     /// stretch: [`DesignVariables::TABLE`]'s names.
     pub const NAMES: [&'static str; 10] = names_of(&DesignVariables::TABLE);
 
+    /// Each variable's signal name and unit as records and channel files
+    /// write them (`belt_load`, `lbf`): its name without the unit suffix,
+    /// and the unit the suffix stands for (`ips` is `in/s`). The one source
+    /// of the host's lockstep signals, the report's, the plan's peak checks
+    /// and the mock rig's simulated channels.
+    pub fn signals() -> [(&'static str, &'static str); 10] {
+        let mut out = [("", ""); 10];
+        for (slot, name) in out.iter_mut().zip(DesignVariables::NAMES) {
+            let (base, suffix) = name.rsplit_once('_').unwrap_or((name, "1"));
+            let unit = match suffix {
+                "ips" => "in/s",
+                other => other,
+            };
+            *slot = (base, unit);
+        }
+        out
+    }
+
+    /// The unit of the signal `name` (`belt_load` → `lbf`), if it is one of
+    /// [`DesignVariables::signals`].
+    pub fn signal_unit(name: &str) -> Option<&'static str> {
+        DesignVariables::signals()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, u)| u)
+    }
+
     /// Values in the order of [`DesignVariables::NAMES`].
     pub fn values(&self) -> [f64; 10] {
         [

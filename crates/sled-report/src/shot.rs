@@ -518,16 +518,7 @@ impl Shot {
 /// The design variables as the layout records them: base name and unit, in
 /// `sled_model::DesignVariables::NAMES` order.
 pub fn design_signals() -> [(&'static str, &'static str); 10] {
-    let mut out = [("", ""); 10];
-    for (slot, name) in out.iter_mut().zip(sled_model::DesignVariables::NAMES) {
-        let (base, suffix) = name.rsplit_once('_').unwrap_or((name, "1"));
-        let unit = match suffix {
-            "ips" => "in/s",
-            other => other,
-        };
-        *slot = (base, unit);
-    }
-    out
+    sled_model::DesignVariables::signals()
 }
 
 #[cfg(test)]
