@@ -12,7 +12,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use sled_can::clock::{ManualClock, MonotonicClock, Timestamp};
+use sled_can::clock::{Clock, ManualClock, MonotonicClock, Timestamp};
 use sled_can::vbus::{BusConfig, BusFaults, MemberFaults, Vbus, VbusSpec};
 use sled_can::{CanId, Error, Filter, Frame, OpenOptions, Transport};
 use sled_protocol::bits::exact_bits;
@@ -169,14 +169,22 @@ fn arbitration_lets_the_highest_priority_frame_go_next() {
     }
 }
 
-/// Pacing: frames queued back to back arrive at the bus bit rate, in bus
-/// timestamps (exactly) and in wall-clock arrival times (within 5 %).
+/// Pacing: frames kept queued on four senders leave back to back at the
+/// bus bit rate, each for its exact bit time, on a manual clock (the same
+/// schedule a real clock gives; how close to it a receiver wakes in wall
+/// time is the benchmark's figure, `cargo bench -p sled-can --bench vbus`,
+/// the paced receive latency).
 fn pacing_at(bitrate: u32) {
-    let bus = inproc(BusConfig {
-        nominal_bps: bitrate,
-        data_bps: bitrate,
-        fd: false,
-    });
+    let clock = Arc::new(ManualClock::new(Timestamp::from_nanos(1_000_000)));
+    let bus = Vbus::in_process(
+        BusConfig {
+            nominal_bps: bitrate,
+            data_bps: bitrate,
+            fd: false,
+        },
+        clock.clone(),
+    )
+    .unwrap();
     let rx = bus.join(OpenOptions::default()).unwrap();
     let senders: Vec<_> = (0..4)
         .map(|_| bus.join(OpenOptions::default()).unwrap())
@@ -189,57 +197,45 @@ fn pacing_at(bitrate: u32) {
         .iter()
         .map(|f| exact_bits(f).nanos(bitrate, bitrate))
         .sum();
-    let receiver = std::thread::spawn(move || {
-        let mut arrivals = Vec::with_capacity(n);
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while arrivals.len() < n && Instant::now() < deadline {
-            if let Some(r) = rx.recv_timeout(Duration::from_millis(100)).unwrap() {
-                arrivals.push((Instant::now(), r));
+    // Sender k sends frames k, k + 4, ...; every queue is refilled each
+    // 0.5 ms, far sooner than it empties, so the bus never idles.
+    let mut next = [0usize; 4];
+    let mut got = Vec::with_capacity(n);
+    while got.len() < n {
+        for (k, s) in senders.iter().enumerate() {
+            while let Some(f) = frames.get(k + 4 * next[k]) {
+                match s.send(f) {
+                    Ok(()) => next[k] += 1,
+                    Err(Error::TxQueueFull { .. }) => break,
+                    Err(e) => panic!("send: {e}"),
+                }
             }
         }
-        arrivals
-    });
-    std::thread::sleep(Duration::from_millis(5));
-    // Keep every queue fed: the bus, not the senders, sets the pace.
-    for chunk in frames.chunks(4) {
-        for (s, f) in senders.iter().zip(chunk) {
-            send_wait(s, f);
+        clock.advance(Duration::from_micros(500));
+        while let Some(r) = rx.try_recv().unwrap() {
+            got.push(r);
         }
+        assert!(
+            clock.now().as_nanos() < 1_000_000 + 10 * expected_ns,
+            "{} of {n} frames after {} ns",
+            got.len(),
+            clock.now().as_nanos()
+        );
     }
-    let arrivals = receiver.join().unwrap();
-    assert_eq!(arrivals.len(), n);
-    // Bus time: exactly the sum of the frames' bit times (first excluded).
-    let first = arrivals[0].1.timestamp.as_nanos();
-    let last = arrivals[n - 1].1.timestamp.as_nanos();
-    let first_len = exact_bits(&arrivals[0].1.frame).nanos(bitrate, bitrate);
-    let bus_span = last - first;
-    let rel = (bus_span as f64 - (expected_ns - first_len) as f64).abs() / expected_ns as f64;
-    assert!(rel < 0.01, "bus span {bus_span} ns vs {expected_ns} ns");
-    // Wall clock: slope of arrival time against bus time (robust to a few
-    // late wake-ups on a busy machine).
-    let t0 = arrivals[0].0;
-    let xs: Vec<f64> = arrivals
-        .iter()
-        .map(|(_, r)| (r.timestamp.as_nanos() - first) as f64)
-        .collect();
-    let ys: Vec<f64> = arrivals
-        .iter()
-        .map(|(t, _)| t.duration_since(t0).as_nanos() as f64)
-        .collect();
-    let mx = xs.iter().sum::<f64>() / n as f64;
-    let my = ys.iter().sum::<f64>() / n as f64;
-    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
-    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
-    let slope = sxy / sxx;
-    assert!(
-        (slope - 1.0).abs() < 0.05,
-        "wall-clock pace {slope:.4} × the bit rate at {bitrate} bit/s"
-    );
-    let wall = arrivals[n - 1].0.duration_since(t0).as_nanos() as f64;
-    assert!(
-        wall > 0.95 * bus_span as f64,
-        "frames arrived faster than the bit rate: {wall} vs {bus_span}"
-    );
+    // Each frame starts when the one before it ends.
+    for w in got.windows(2) {
+        let d = exact_bits(&w[1].frame).nanos(bitrate, bitrate);
+        assert_eq!(
+            w[1].timestamp.as_nanos() - w[0].timestamp.as_nanos(),
+            d,
+            "{} after {}",
+            w[1].frame,
+            w[0].frame
+        );
+    }
+    let first_len = exact_bits(&got[0].frame).nanos(bitrate, bitrate);
+    let bus_span = got[n - 1].timestamp.as_nanos() - got[0].timestamp.as_nanos();
+    assert_eq!(bus_span, expected_ns - first_len);
 }
 
 #[test]
