@@ -25,6 +25,7 @@ pub mod rig;
 pub mod seat;
 mod source;
 pub mod test_def;
+pub mod uncertainty;
 pub mod walk;
 
 pub use channel::{Calibration, Cfc, ChannelConfig, ChannelSource, SimOutput, SledSignal};
@@ -36,6 +37,7 @@ pub use rig::{
 pub use seat::SeatPreset;
 pub use source::Source;
 pub use test_def::{LoadLimiter, PulseRef, SeatRef, TestConfig};
+pub use uncertainty::{Distribution, Reading, UncertainInput, UncertaintySpec};
 
 use sled_pulse::Catalog;
 use walk::{Ctx, Table, parse_document};
@@ -112,6 +114,13 @@ pub fn parse_seat(name: &str, text: &str) -> Result<SeatPreset, ConfigError> {
 /// `catalog`. Seat and pulse *files* it names are checked by [`load`].
 pub fn parse_test(name: &str, text: &str, catalog: &Catalog) -> Result<TestConfig, ConfigError> {
     run(name, text, |t, ctx| test_def::parse(t, ctx, catalog))
+}
+
+/// Reads the `[uncertainty]` section of a seat preset or test file
+/// (`None` when it has none); the file's other tables are not looked at
+/// here (`parse_seat` / `parse_test` check them, and this section too).
+pub fn parse_uncertainty(name: &str, text: &str) -> Result<Option<UncertaintySpec>, ConfigError> {
+    run(name, text, |mut root, ctx| uncertainty::parse_section(&mut root, ctx))
 }
 
 /// Parses a pulse catalog file.

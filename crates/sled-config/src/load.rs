@@ -57,6 +57,11 @@ pub fn load_seat(path: &Path) -> Result<SeatPreset, ConfigError> {
     crate::parse_seat(&name(path), &read(path)?)
 }
 
+/// Reads the `[uncertainty]` section of a seat preset or test file.
+pub fn load_uncertainty(path: &Path) -> Result<Option<crate::UncertaintySpec>, ConfigError> {
+    crate::parse_uncertainty(&name(path), &read(path)?)
+}
+
 /// Loads a test definition (ids checked against `catalog`; the seat and
 /// pulse files it names are checked to exist and parse).
 pub fn load_test(path: &Path, catalog: &Catalog) -> Result<TestConfig, ConfigError> {

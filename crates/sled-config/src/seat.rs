@@ -191,8 +191,11 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<SeatPr
         }
         None => ok = false,
     }
+    // The seat's uncertain readings: checked here, handed out by
+    // `parse_uncertainty`.
+    let uncertainty_ok = crate::uncertainty::parse_section(&mut root, ctx).is_some();
     root.finish(ctx);
-    if !ok {
+    if !ok || !uncertainty_ok {
         return None;
     }
     Some(SeatPreset {

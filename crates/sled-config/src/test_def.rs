@@ -378,8 +378,11 @@ pub(crate) fn parse(
         }
         l.finish(ctx);
     }
+    // The test's uncertain readings: checked here, handed out by
+    // `parse_uncertainty`.
+    let uncertainty_ok = crate::uncertainty::parse_section(&mut root, ctx).is_some();
     root.finish(ctx);
-    if !overrides_ok || !limits_ok {
+    if !overrides_ok || !limits_ok || !uncertainty_ok {
         return None;
     }
     Some(TestConfig {

@@ -22,9 +22,20 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use crate::error::ModelError;
-use crate::model::Model;
+use crate::model::{CushionAngle, FrictionSlip, Model};
 use crate::params::{Scenario, SeatParams};
 use crate::sim::{PulseInput, RunOptions, Trace, run};
+
+/// The readings of the model a parameter set does not carry: which velocity
+/// sets the seat friction (Eq. 22) and which angle the cushion moment uses
+/// (Eq. 21). The default is the model's default (the equations as printed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Readings {
+    /// The velocity of Eq. 22's friction coefficient.
+    pub friction_slip: FrictionSlip,
+    /// The thigh angle of Eq. 21's cushion moment.
+    pub cushion_angle: CushionAngle,
+}
 
 /// N parameter sets built into their models, each distinct set once.
 #[derive(Debug)]
@@ -43,24 +54,39 @@ impl Batch {
     where
         I: IntoIterator<Item = (&'a SeatParams, &'a Scenario)>,
     {
+        Batch::with_readings(sets.into_iter().map(|(p, s)| (p, s, Readings::default())))
+    }
+
+    /// Like [`Batch::new`], each set with its own [`Readings`] (Monte Carlo
+    /// over the readings of Eqs. 21–22); equal sets with equal readings
+    /// share one model.
+    pub fn with_readings<'a, I>(sets: I) -> Batch
+    where
+        I: IntoIterator<Item = (&'a SeatParams, &'a Scenario, Readings)>,
+    {
         // Exact identity of a parameter set: `Debug` prints every f64 in its
         // shortest round-trip form, so equal keys mean equal values.
         let mut index: HashMap<String, usize> = HashMap::new();
-        let mut distinct: Vec<(&SeatParams, &Scenario)> = Vec::new();
+        let mut distinct: Vec<(&SeatParams, &Scenario, Readings)> = Vec::new();
         let mut member_model = Vec::new();
-        for (p, s) in sets {
-            let key = format!("{p:?}{s:?}");
+        for (p, s, r) in sets {
+            let key = format!("{p:?}{s:?}{r:?}");
             let next = distinct.len();
             let k = *index.entry(key).or_insert(next);
             if k == next {
-                distinct.push((p, s));
+                distinct.push((p, s, r));
             }
             member_model.push(k);
         }
         let models = distinct
             .par_iter()
             .with_max_len(1)
-            .map(|(p, s)| Model::new((*p).clone(), **s))
+            .map(|(p, s, r)| {
+                Model::new((*p).clone(), **s).map(|m| {
+                    m.with_friction_slip(r.friction_slip)
+                        .with_cushion_angle(r.cushion_angle)
+                })
+            })
             .collect();
         Batch {
             models,

@@ -29,7 +29,7 @@ pub mod study;
 pub mod sweep;
 pub mod table2;
 
-pub use batch::Batch;
+pub use batch::{Batch, Readings};
 pub use error::ModelError;
 pub use integrate::{IntState, Method, Stats};
 pub use model::{

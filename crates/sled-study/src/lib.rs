@@ -13,6 +13,8 @@
 //!   its rows, CSV and plot curves.
 //! - [`chapter2`]: the report's Chapter 2 groups run and checked, as an
 //!   atlas document and a JSON summary.
+//! - [`uncertainty`]: prediction corridors: Monte Carlo over the uncertain
+//!   readings, peak bands, time bands and sensitivities (issue 15).
 //!
 //! It sits above `sled-model` (pure, knows no pulses or files) and
 //! `sled-config` (files) because it needs both, and below the binary. It
@@ -26,5 +28,6 @@ pub mod input;
 pub mod run;
 pub mod sim;
 pub mod sweep;
+pub mod uncertainty;
 
 pub use error::{Context, Result, StudyError};

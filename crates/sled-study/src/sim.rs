@@ -15,8 +15,8 @@ use sled_config::{SeatPreset, TestConfig, builtin, load};
 use sled_model::sweep::DesignSample;
 use sled_model::table2;
 use sled_model::{
-    DesignVariables, Harness, LoadLimiter, Model, Peak, Peaks, RunOptions, Scenario, SeatLaw,
-    SeatParams, Trace,
+    DesignVariables, Harness, LoadLimiter, Model, Peak, Peaks, RunOptions, Sample, Scenario,
+    SeatLaw, SeatParams, Trace,
 };
 use sled_pulse::{Catalog, Pulse};
 
@@ -191,16 +191,52 @@ pub struct PeaksOut(pub Peaks);
 
 impl Serialize for PeaksOut {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let p = &self.0;
-        let mut m = s.serialize_map(Some(13))?;
-        for (name, peak) in p.named() {
+        let named = named_peaks(&self.0);
+        let mut m = s.serialize_map(Some(named.len()))?;
+        for (name, peak) in named {
             m.serialize_entry(name, &PeakOut::from(peak))?;
         }
-        m.serialize_entry("cushion_load_lbf", &PeakOut::from(p.cushion_lbf))?;
-        m.serialize_entry("cushion_moment_lbin", &PeakOut::from(p.cushion_moment_lbin))?;
-        m.serialize_entry("head_accel_g", &PeakOut::from(p.tac6_g))?;
         m.end()
     }
+}
+
+/// Number of keys of `"peaks"`: the ten design variables and three more.
+pub const N_PEAK_KEYS: usize = 13;
+
+/// The keys of `"peaks"` in order (the ten design variables, then
+/// cushion load, cushion moment and head acceleration), each with its peak:
+/// the one list of those keys.
+pub fn named_peaks(p: &Peaks) -> [(&'static str, Peak); N_PEAK_KEYS] {
+    let mut out = [("", Peak::default()); N_PEAK_KEYS];
+    for (slot, named) in out.iter_mut().zip(p.named()) {
+        *slot = named;
+    }
+    out[10] = ("cushion_load_lbf", p.cushion_lbf);
+    out[11] = ("cushion_moment_lbin", p.cushion_moment_lbin);
+    out[12] = ("head_accel_g", p.tac6_g);
+    out
+}
+
+/// The quantities of [`named_peaks`] at one output sample, same order.
+pub fn peak_quantities(s: &Sample) -> [f64; N_PEAK_KEYS] {
+    let mut out = [0.0; N_PEAK_KEYS];
+    out[..10].copy_from_slice(&s.design().values());
+    out[10] = s.pc_lbf;
+    out[11] = s.xmoc_lbin;
+    out[12] = s.tac6_g;
+    out
+}
+
+/// The unit of each key of [`named_peaks`], same order.
+pub fn peak_units() -> [&'static str; N_PEAK_KEYS] {
+    let mut out = [""; N_PEAK_KEYS];
+    for (slot, v) in out.iter_mut().zip(DesignVariables::TABLE) {
+        *slot = v.unit;
+    }
+    out[10] = "lb";
+    out[11] = "lb*in";
+    out[12] = "G";
+    out
 }
 
 /// The extra peaks after the design variables: (words, unit, peak).

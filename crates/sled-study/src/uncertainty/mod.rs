@@ -1,0 +1,563 @@
+//! Prediction corridors (issue 15): how far to trust the simulator. The
+//! uncertain readings of the reconstruction (docs/model.md: the OCR-damaged
+//! Table II codes and the free choices) are sampled on a seeded Latin
+//! hypercube, every sample is run through [`sled_model::Batch`] on the
+//! caller's rayon pool, and each peak of `sledctl sim --json`'s `"peaks"`
+//! gets its distribution (p05, p50, p95), a time band (p05–p95 of the curve
+//! on the run's common output times) and the inputs that drive it (Spearman
+//! rank correlations).
+//!
+//! - [`default_spec`]: the shipped distributions, one per damaged reading
+//!   or free choice that applies to a seat and scenario, each with its
+//!   reason (docs/model.md, "Uncertain readings").
+//! - [`run`]: the Monte Carlo. Deterministic: the same seed gives the same
+//!   result to the last digit, whatever the number of threads (the design
+//!   is drawn before anything runs, the batch returns its members in order,
+//!   and the statistics are folded in member order).
+//! - [`Uncertainty::json`]: the `"uncertainty"` object of the issue.
+//!
+//! Pure: no clock, no I/O; progress goes to a callback.
+
+mod design;
+mod dist;
+mod stats;
+
+use serde::Serialize;
+use serde::ser::SerializeMap;
+use sled_config::{Distribution, Reading, UncertainInput, UncertaintySpec};
+use sled_model::{
+    Batch, CushionAngle, FrictionSlip, Readings, RunOptions, Scenario, SeatParams, Trace,
+};
+
+pub use design::{SplitMix64, latin_hypercube};
+pub use dist::{normal_cdf, normal_quantile, quantile};
+pub use stats::{p05_p50_p95, percentile, spearman};
+
+use crate::error::{Context, Result, StudyError};
+use crate::input::ShapePulse;
+use crate::sim::{N_PEAK_KEYS, Setup, named_peaks, peak_quantities, peak_units};
+
+/// The seed when the caller gives none.
+pub const DEFAULT_SEED: u64 = 1967;
+
+/// What a Monte Carlo run is asked for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Number of samples N (≥ 2).
+    pub samples: usize,
+    /// Seed of the design.
+    pub seed: u64,
+    /// How each sample is run; `output_interval_s` is the time base of the
+    /// bands (0: peaks only, no time bands).
+    pub run: RunOptions,
+}
+
+impl Options {
+    /// `samples` runs with `seed`, 0.3 s simulated, bands every 1 ms.
+    pub fn new(samples: usize, seed: u64) -> Options {
+        Options {
+            samples,
+            seed,
+            run: RunOptions {
+                output_interval_s: 1e-3,
+                ..RunOptions::default()
+            },
+        }
+    }
+}
+
+/// A distribution's 5th, 50th and 95th percentiles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Band {
+    /// 5th percentile.
+    pub p05: f64,
+    /// Median.
+    pub p50: f64,
+    /// 95th percentile.
+    pub p95: f64,
+}
+
+impl Band {
+    fn of(values: &[f64]) -> Band {
+        let [p05, p50, p95] = p05_p50_p95(values);
+        Band { p05, p50, p95 }
+    }
+
+    /// Whether `x` lies in [p05, p95].
+    pub fn contains(&self, x: f64) -> bool {
+        self.p05 <= x && x <= self.p95
+    }
+}
+
+/// How strongly one input drives one peak.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sensitivity {
+    /// The input: a Table II code, `friction_slip` or `cushion_angle`.
+    pub code: &'static str,
+    /// Spearman's rank correlation of the input's samples with the peak's,
+    /// −1 to 1 (0 for a fixed input or a constant peak).
+    pub index: f64,
+}
+
+/// The band of one quantity over time.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TimeBand {
+    /// 5th percentile at each time of [`Uncertainty::t_s`].
+    pub p05: Vec<f64>,
+    /// Median.
+    pub p50: Vec<f64>,
+    /// 95th percentile.
+    pub p95: Vec<f64>,
+    /// Samples that reached each time (fewer after a seat collapsed).
+    pub members: Vec<usize>,
+}
+
+/// The corridor of one peak key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeakCorridor {
+    /// The key of `"peaks"` (`belt_load_lbf`).
+    pub key: &'static str,
+    /// Its unit (`lb`).
+    pub unit: &'static str,
+    /// The peak of the run with every input at its nominal value (the
+    /// deterministic run, on the same time base).
+    pub nominal: f64,
+    /// The peak's distribution over the samples (signed as the peak is).
+    pub band: Band,
+    /// Every input, most influential first (by |index|; ties in input order).
+    pub sensitivity: Vec<Sensitivity>,
+    /// The quantity's band over time (empty without an output interval).
+    pub time_band: TimeBand,
+}
+
+/// The result of [`run`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Uncertainty {
+    /// Samples asked for.
+    pub samples: usize,
+    /// Seed of the design.
+    pub seed: u64,
+    /// Samples whose run failed (an integration failure; a collapsed seat is
+    /// a result): left out of every statistic.
+    pub failed: usize,
+    /// The inputs sampled, in design order.
+    pub inputs: Vec<UncertainInput>,
+    /// Each input's value in each sample (`values[input][sample]`, choices
+    /// as indices).
+    pub values: Vec<Vec<f64>>,
+    /// One per key of `"peaks"`, in its order.
+    pub peaks: Vec<PeakCorridor>,
+    /// The common time base of the time bands, s.
+    pub t_s: Vec<f64>,
+}
+
+impl Uncertainty {
+    /// The corridor of a peak key (`belt_load_lbf`).
+    pub fn peak(&self, key: &str) -> Option<&PeakCorridor> {
+        self.peaks.iter().find(|p| p.key == key)
+    }
+
+    /// The `"uncertainty"` object of `sledctl sim --uncertainty N --json`:
+    /// `{"samples", "seed", "failed", "peaks": {key: {p05, p50, p95}},
+    /// "sensitivity": {key: [{code, index}, …]}}`.
+    pub fn json(&self) -> UncertaintyOut<'_> {
+        UncertaintyOut {
+            samples: self.samples,
+            seed: self.seed,
+            failed: self.failed,
+            peaks: PeakBands(&self.peaks),
+            sensitivity: PeakSensitivities(&self.peaks),
+        }
+    }
+}
+
+/// The JSON form of [`Uncertainty`] ([`Uncertainty::json`]).
+#[derive(Debug, Serialize)]
+pub struct UncertaintyOut<'a> {
+    /// Samples asked for.
+    pub samples: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Samples left out because their run failed.
+    pub failed: usize,
+    /// Key → band, in the order of `"peaks"`.
+    pub peaks: PeakBands<'a>,
+    /// Key → inputs by influence.
+    pub sensitivity: PeakSensitivities<'a>,
+}
+
+/// Bands as a JSON object in the order of `"peaks"`.
+#[derive(Debug)]
+pub struct PeakBands<'a>(&'a [PeakCorridor]);
+
+impl Serialize for PeakBands<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for p in self.0 {
+            m.serialize_entry(p.key, &p.band)?;
+        }
+        m.end()
+    }
+}
+
+/// Sensitivities as a JSON object in the order of `"peaks"`.
+#[derive(Debug)]
+pub struct PeakSensitivities<'a>(&'a [PeakCorridor]);
+
+impl Serialize for PeakSensitivities<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for p in self.0 {
+            m.serialize_entry(p.key, &p.sensitivity)?;
+        }
+        m.end()
+    }
+}
+
+// ---------------------------------------------------------------- defaults
+
+/// One shipped default: the code, the value Table II is read as (the
+/// default applies only to a preset that still carries it), the
+/// distribution and why.
+struct Shipped {
+    reading: Reading,
+    read_as: Option<f64>,
+    harness_only: bool,
+    distribution: Distribution,
+    reason: &'static str,
+}
+
+fn shipped() -> Vec<Shipped> {
+    use Distribution::{Discrete, Triangular, Uniform};
+    let code = |c: &'static str, read_as: f64, d: Distribution, reason: &'static str| Shipped {
+        reading: Reading::Code(c),
+        read_as: Some(read_as),
+        harness_only: false,
+        distribution: d,
+        reason,
+    };
+    let mut v = vec![
+        code(
+            "ELB",
+            5.0,
+            Uniform { low: 3.0, high: 8.0 },
+            "digits garbled in all three columns; 5 in is this project's choice; 3-8 in keeps the hip above and ahead of the anchor with THBI and 'less than half' the real belt",
+        ),
+        code(
+            "EL6",
+            8.0,
+            Triangular { low: 7.0, mode: 8.0, high: 9.0 },
+            "one value of the EL5/EL6 pair is lost; 8 in from seated anthropometry (neck base to head C.G.), +-1 in for the spread of that estimate",
+        ),
+        code(
+            "EL7",
+            10.0,
+            Triangular { low: 9.0, mode: 10.0, high: 11.0 },
+            "printed 0.0 with the leading digit lost; 10 in is the only value of that form an upper arm can have, +-1 in for the digits after it",
+        ),
+        code(
+            "C1",
+            0.80,
+            Discrete { values: vec![0.80, 8.0] },
+            "column A prints \"80\": the decimal point is lost, 0.80 in or 8.0 in (80 in is outside the seat)",
+        ),
+        code(
+            "RE",
+            7000.0,
+            Discrete { values: vec![2000.0, 7000.0] },
+            "column B prints 7000 where A and C print 2000: kept as printed, but a misread 2 is as likely",
+        ),
+        code(
+            "XSE",
+            0.25,
+            Uniform { low: 0.1, high: 0.5 },
+            "listed in Table I without a value; Fig. 16's limiter is nearly rigid below its setting, so the seat's own elasticity in series: the order of YPPSE and YPSE (0.25 in), from 0.1 to 0.5 in",
+        ),
+        code(
+            "KBACK",
+            20000.0,
+            Uniform { low: 0.0, high: 40000.0 },
+            "this project's seat-back support, not in the report; 0 (the hip muscle carries the torso) to twice the chosen stiffness",
+        ),
+        code(
+            "FOOTK",
+            10000.0,
+            Uniform { low: 3000.0, high: 30000.0 },
+            "the text of Eqs. 24-25 calls the 10,000 lb/in 'wholly arbitrary'; the range over which docs/validation.md found loads within 0.3 %",
+        ),
+        code(
+            "FOOTC",
+            1000.0,
+            Uniform { low: 100.0, high: 1000.0 },
+            "the text of Eqs. 24-25 calls the 1,000 lb*s/in 'wholly arbitrary, chosen large enough'; down to a tenth of it",
+        ),
+        Shipped {
+            reading: Reading::FrictionSlip,
+            read_as: None,
+            harness_only: false,
+            distribution: Discrete { values: vec![0.0, 1.0] },
+            reason: "Eq. 22's velocity: as printed (pelvis velocity) or the contact point's slip, which guarantees dissipation",
+        },
+        Shipped {
+            reading: Reading::CushionAngle,
+            read_as: None,
+            harness_only: false,
+            distribution: Discrete { values: vec![0.0, 1.0] },
+            reason: "Eq. 21's angle: as printed (the thigh's angle to the floor) or to the pitched seat pan",
+        },
+    ];
+    v.extend([
+        Shipped {
+            harness_only: true,
+            ..code(
+                "CAH3",
+                50.0,
+                Discrete { values: vec![5.0, 50.0] },
+                "Table II prints 50, the text of Eq. 19 says 5",
+            )
+        },
+        Shipped {
+            harness_only: true,
+            ..code(
+                "DEE",
+                25.5,
+                Uniform { low: 24.0, high: 27.0 },
+                "not in Table II; 25.5 in is the shoulder height of the seated posture, a real attachment within 1.5 in of it",
+            )
+        },
+    ]);
+    v
+}
+
+/// The shipped distributions that apply to `params` and `scenario`: every
+/// damaged reading or free choice of docs/model.md that the preset still
+/// carries (a code whose value differs from the reading is the lab's own
+/// and is not varied), the harness's only with a harness.
+pub fn default_spec(params: &SeatParams, scenario: &Scenario) -> UncertaintySpec {
+    let inputs = shipped()
+        .into_iter()
+        .filter(|d| !d.harness_only || scenario.harness.is_some())
+        .filter(|d| match (d.reading, d.read_as) {
+            (Reading::Code(c), Some(v)) => params.code(c) == Some(v),
+            _ => true,
+        })
+        .map(|d| UncertainInput {
+            reading: d.reading,
+            distribution: d.distribution,
+            reason: d.reason.to_string(),
+        })
+        .collect();
+    UncertaintySpec { inputs }
+}
+
+// ---------------------------------------------------------------- the run
+
+/// One sample's model inputs.
+fn apply(
+    base: &SeatParams,
+    inputs: &[UncertainInput],
+    values: &[f64],
+) -> std::result::Result<(SeatParams, Readings), sled_model::ModelError> {
+    let mut p = base.clone();
+    let mut r = Readings::default();
+    for (i, x) in inputs.iter().zip(values) {
+        match i.reading {
+            Reading::Code(c) => p.set_code(c, *x)?,
+            Reading::FrictionSlip => {
+                r.friction_slip = if *x == 0.0 {
+                    FrictionSlip::PelvisVelocity
+                } else {
+                    FrictionSlip::ContactPoint
+                };
+            }
+            Reading::CushionAngle => {
+                r.cushion_angle = if *x == 0.0 {
+                    CushionAngle::Thigh
+                } else {
+                    CushionAngle::ThighToPan
+                };
+            }
+        }
+    }
+    p.validate()?;
+    Ok((p, r))
+}
+
+/// Checks a spec against the seat it will vary: each input once, each
+/// distribution valid ([`Reading::check`]), and the seat still valid at
+/// each input's bounds (every reading of a discrete one).
+pub fn check_spec(spec: &UncertaintySpec, params: &SeatParams) -> Result<()> {
+    for (k, i) in spec.inputs.iter().enumerate() {
+        let name = i.reading.name();
+        if spec.inputs[..k].iter().any(|j| j.reading == i.reading) {
+            return Err(StudyError::Invalid(format!(
+                "uncertainty input `{name}` is given twice"
+            )));
+        }
+        i.reading
+            .check(&i.distribution)
+            .map_err(|why| StudyError::Invalid(format!("uncertainty input `{name}`: {why}")))?;
+        let probes: Vec<f64> = match &i.distribution {
+            Distribution::Discrete { values } => values.clone(),
+            d => {
+                let (lo, hi) = d.bounds();
+                vec![lo, hi]
+            }
+        };
+        for x in probes {
+            apply(params, std::slice::from_ref(i), &[x]).with_context(|| {
+                format!(
+                    "uncertainty input `{name}` at {x} {}: the seat is invalid there",
+                    i.reading.unit()
+                )
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// What a finished member keeps: its peaks and its curves on the time base.
+struct Reduced {
+    peaks: [f64; N_PEAK_KEYS],
+    series: Vec<[f64; N_PEAK_KEYS]>,
+}
+
+fn reduce(tr: Trace) -> Reduced {
+    let named = named_peaks(&tr.peaks);
+    let mut peaks = [0.0; N_PEAK_KEYS];
+    for (slot, (_, p)) in peaks.iter_mut().zip(named) {
+        *slot = p.value;
+    }
+    Reduced {
+        peaks,
+        series: tr.samples.iter().map(peak_quantities).collect(),
+    }
+}
+
+/// The Monte Carlo of `setup` under `spec`: `opts.samples` runs on a Latin
+/// hypercube drawn from `opts.seed`, plus the nominal run, as one batch on
+/// the current rayon pool (`pool.install(|| run(..))` picks the threads).
+/// `progress(done, total)` is called after each run, from the worker that
+/// ran it. Refused before anything runs: fewer than 2 samples, an input
+/// given twice, a bad distribution, a bound at which the seat is invalid.
+pub fn run(
+    setup: &Setup,
+    spec: &UncertaintySpec,
+    opts: &Options,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Uncertainty> {
+    if opts.samples < 2 {
+        return Err(StudyError::Invalid(format!(
+            "--uncertainty needs at least 2 samples, got {}",
+            opts.samples
+        )));
+    }
+    check_spec(spec, &setup.params)?;
+    let inputs = &spec.inputs;
+    let n = opts.samples;
+    let design = latin_hypercube(n, inputs.len(), opts.seed);
+    let values: Vec<Vec<f64>> = (0..inputs.len())
+        .map(|j| {
+            (0..n)
+                .map(|i| quantile(&inputs[j].distribution, design[i][j]))
+                .collect()
+        })
+        .collect();
+    // Member 0 is the nominal run; member i + 1 is sample i.
+    let mut sets = Vec::with_capacity(n + 1);
+    sets.push((setup.params.clone(), Readings::default()));
+    for i in 0..n {
+        let row: Vec<f64> = values.iter().map(|v| v[i]).collect();
+        sets.push(
+            apply(&setup.params, inputs, &row)
+                .with_context(|| format!("uncertainty sample {i}"))?,
+        );
+    }
+    let batch = Batch::with_readings(sets.iter().map(|(p, r)| (p, &setup.scenario, *r)));
+    let pulse = ShapePulse::new(&setup.pulse.shape);
+    let total = batch.len();
+    let results = batch.run(
+        |_| &pulse,
+        |_| Ok(opts.run),
+        |_, tr| reduce(tr),
+        |_, done, _| progress(done, total),
+    );
+    let mut results = results.into_iter();
+    let nominal = match results.next() {
+        Some(r) => r.context("the nominal run of the uncertainty study")?,
+        None => return Err(StudyError::Invalid("empty uncertainty batch".into())),
+    };
+    let mut ok: Vec<(usize, Reduced)> = Vec::with_capacity(n);
+    for (i, r) in results.enumerate() {
+        if let Ok(red) = r {
+            ok.push((i, red));
+        }
+    }
+    if ok.len() < 2 {
+        return Err(StudyError::Invalid(format!(
+            "only {} of {n} uncertainty samples ran to a result",
+            ok.len()
+        )));
+    }
+    let failed = n - ok.len();
+    let t_s: Vec<f64> = if opts.run.output_interval_s > 0.0 {
+        let steps = (opts.run.t_end_s / opts.run.output_interval_s).round() as usize;
+        (0..=steps)
+            .map(|k| (k as f64 * opts.run.output_interval_s).min(opts.run.t_end_s))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let units = peak_units();
+    let names = named_peaks(&sled_model::Peaks::default());
+    let mut peaks = Vec::with_capacity(N_PEAK_KEYS);
+    for k in 0..N_PEAK_KEYS {
+        let y: Vec<f64> = ok.iter().map(|(_, r)| r.peaks[k]).collect();
+        let mut sensitivity: Vec<Sensitivity> = inputs
+            .iter()
+            .zip(&values)
+            .map(|(input, v)| {
+                let x: Vec<f64> = ok.iter().map(|(i, _)| v[*i]).collect();
+                Sensitivity {
+                    code: input.reading.name(),
+                    index: spearman(&x, &y),
+                }
+            })
+            .collect();
+        sensitivity.sort_by(|a, b| b.index.abs().total_cmp(&a.index.abs()));
+        let mut time_band = TimeBand::default();
+        let mut at = Vec::with_capacity(ok.len());
+        for j in 0..t_s.len() {
+            at.clear();
+            at.extend(ok.iter().filter_map(|(_, r)| r.series.get(j).map(|s| s[k])));
+            if at.is_empty() {
+                break;
+            }
+            let b = Band::of(&at);
+            time_band.p05.push(b.p05);
+            time_band.p50.push(b.p50);
+            time_band.p95.push(b.p95);
+            time_band.members.push(at.len());
+        }
+        peaks.push(PeakCorridor {
+            key: names[k].0,
+            unit: units[k],
+            nominal: nominal.peaks[k],
+            band: Band::of(&y),
+            sensitivity,
+            time_band,
+        });
+    }
+    Ok(Uncertainty {
+        samples: n,
+        seed: opts.seed,
+        failed,
+        inputs: inputs.clone(),
+        values,
+        peaks,
+        t_s,
+    })
+}
+
+#[cfg(test)]
+mod tests;
