@@ -120,7 +120,9 @@ pub fn parse_test(name: &str, text: &str, catalog: &Catalog) -> Result<TestConfi
 /// (`None` when it has none); the file's other tables are not looked at
 /// here (`parse_seat` / `parse_test` check them, and this section too).
 pub fn parse_uncertainty(name: &str, text: &str) -> Result<Option<UncertaintySpec>, ConfigError> {
-    run(name, text, |mut root, ctx| uncertainty::parse_section(&mut root, ctx))
+    run(name, text, |mut root, ctx| {
+        uncertainty::parse_section(&mut root, ctx)
+    })
 }
 
 /// Parses a pulse catalog file.

@@ -306,8 +306,10 @@ pub(crate) fn parse_section(
             names.extend(["friction_slip", "cushion_angle"]);
             let hint = match suggest(&key.value, &names) {
                 Some(s) => format!("did you mean `{s}`?"),
-                None => "expected a Table II code (ELB, XSE, …), `friction_slip` or `cushion_angle`"
-                    .into(),
+                None => {
+                    "expected a Table II code (ELB, XSE, …), `friction_slip` or `cushion_angle`"
+                        .into()
+                }
             };
             ctx.error(
                 &key.span,
@@ -548,8 +550,8 @@ mod tests {
         .unwrap_err();
         let want = [
             "u.toml:1:1: uncertainty.ELB: `low` (8) is above `high` (3)",
-            "u.toml:7:7: uncertainty.XSE.low: expected a length",
-            "u.toml:9:15: uncertainty.ELBB: unknown input `ELBB`; did you mean `ELB`?",
+            "u.toml:7:7: uncertainty.XSE.low: expected a length in in or an equivalent unit, got a force (`3 lbf`)",
+            "u.toml:9:14: uncertainty.ELBB: unknown input `ELBB`; did you mean `ELB`?",
             "uncertainty.TH6I: `sd` must not be negative, got -1",
             "uncertainty.EL6.distribution: expected one of `uniform`, `normal`, `triangular` or `discrete`, got `gaussian`",
             "uncertainty.EL7.mode: missing field `mode` in [uncertainty.EL7]",

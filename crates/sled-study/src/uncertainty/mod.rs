@@ -240,69 +240,100 @@ fn shipped() -> Vec<Shipped> {
         code(
             "ELB",
             5.0,
-            Uniform { low: 3.0, high: 8.0 },
+            Uniform {
+                low: 3.0,
+                high: 8.0,
+            },
             "digits garbled in all three columns; 5 in is this project's choice; 3-8 in keeps the hip above and ahead of the anchor with THBI and 'less than half' the real belt",
         ),
         code(
             "EL6",
             8.0,
-            Triangular { low: 7.0, mode: 8.0, high: 9.0 },
+            Triangular {
+                low: 7.0,
+                mode: 8.0,
+                high: 9.0,
+            },
             "one value of the EL5/EL6 pair is lost; 8 in from seated anthropometry (neck base to head C.G.), +-1 in for the spread of that estimate",
         ),
         code(
             "EL7",
             10.0,
-            Triangular { low: 9.0, mode: 10.0, high: 11.0 },
+            Triangular {
+                low: 9.0,
+                mode: 10.0,
+                high: 11.0,
+            },
             "printed 0.0 with the leading digit lost; 10 in is the only value of that form an upper arm can have, +-1 in for the digits after it",
         ),
         code(
             "C1",
             0.80,
-            Discrete { values: vec![0.80, 8.0] },
+            Discrete {
+                values: vec![0.80, 8.0],
+            },
             "column A prints \"80\": the decimal point is lost, 0.80 in or 8.0 in (80 in is outside the seat)",
         ),
         code(
             "RE",
             7000.0,
-            Discrete { values: vec![2000.0, 7000.0] },
+            Discrete {
+                values: vec![2000.0, 7000.0],
+            },
             "column B prints 7000 where A and C print 2000: kept as printed, but a misread 2 is as likely",
         ),
         code(
             "XSE",
             0.25,
-            Uniform { low: 0.1, high: 0.5 },
+            Uniform {
+                low: 0.1,
+                high: 0.5,
+            },
             "listed in Table I without a value; Fig. 16's limiter is nearly rigid below its setting, so the seat's own elasticity in series: the order of YPPSE and YPSE (0.25 in), from 0.1 to 0.5 in",
         ),
         code(
             "KBACK",
             20000.0,
-            Uniform { low: 0.0, high: 40000.0 },
+            Uniform {
+                low: 0.0,
+                high: 40000.0,
+            },
             "this project's seat-back support, not in the report; 0 (the hip muscle carries the torso) to twice the chosen stiffness",
         ),
         code(
             "FOOTK",
             10000.0,
-            Uniform { low: 3000.0, high: 30000.0 },
+            Uniform {
+                low: 3000.0,
+                high: 30000.0,
+            },
             "the text of Eqs. 24-25 calls the 10,000 lb/in 'wholly arbitrary'; the range over which docs/validation.md found loads within 0.3 %",
         ),
         code(
             "FOOTC",
             1000.0,
-            Uniform { low: 100.0, high: 1000.0 },
+            Uniform {
+                low: 100.0,
+                high: 1000.0,
+            },
             "the text of Eqs. 24-25 calls the 1,000 lb*s/in 'wholly arbitrary, chosen large enough'; down to a tenth of it",
         ),
         Shipped {
             reading: Reading::FrictionSlip,
             read_as: None,
             harness_only: false,
-            distribution: Discrete { values: vec![0.0, 1.0] },
+            distribution: Discrete {
+                values: vec![0.0, 1.0],
+            },
             reason: "Eq. 22's velocity: as printed (pelvis velocity) or the contact point's slip, which guarantees dissipation",
         },
         Shipped {
             reading: Reading::CushionAngle,
             read_as: None,
             harness_only: false,
-            distribution: Discrete { values: vec![0.0, 1.0] },
+            distribution: Discrete {
+                values: vec![0.0, 1.0],
+            },
             reason: "Eq. 21's angle: as printed (the thigh's angle to the floor) or to the pitched seat pan",
         },
     ];

@@ -110,7 +110,12 @@ fn zero_width_distributions_give_zero_width_bands() {
     }
     let u = run(&s, &spec, &Options::new(4, 3), &quiet).unwrap();
     for c in &u.peaks {
-        assert_eq!((c.band.p05, c.band.p95), (c.nominal, c.nominal), "{}", c.key);
+        assert_eq!(
+            (c.band.p05, c.band.p95),
+            (c.nominal, c.nominal),
+            "{}",
+            c.key
+        );
         assert_eq!(c.time_band.p05, c.time_band.p95, "{}", c.key);
         assert!(c.sensitivity.iter().all(|x| x.index == 0.0));
     }
