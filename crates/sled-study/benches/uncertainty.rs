@@ -42,6 +42,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             belt.nominal
         );
     }
+    // The last run's corridors, for docs/model.md and docs/performance.md.
+    let u = pool.install(|| run(&s, &spec, &opts, &|_, _| {}))?;
+    for c in &u.peaks {
+        let top: Vec<String> = c
+            .sensitivity
+            .iter()
+            .take(3)
+            .map(|x| format!("{} {:+.2}", x.code, x.index))
+            .collect();
+        println!(
+            "  {:<24} nominal {:>10.2}  p05 {:>10.2}  p50 {:>10.2}  p95 {:>10.2} {:<6} drivers: {}",
+            c.key,
+            c.nominal,
+            c.band.p05,
+            c.band.p50,
+            c.band.p95,
+            c.unit,
+            top.join(", ")
+        );
+    }
     walls.sort_by(f64::total_cmp);
     println!(
         "uncertainty/{samples} on {threads} threads: median {:.3} s, fastest {:.3} s over {repeats} runs",
