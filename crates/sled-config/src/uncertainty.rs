@@ -566,6 +566,30 @@ mod tests {
     }
 
     #[test]
+    fn seat_presets_and_tests_carry_the_section_and_check_it() {
+        let seat = "[seat]\nname = \"lab\"\nbase = \"B\"\n[codes]\nU = 0.7\n\
+                    [uncertainty.ELB]\ndistribution = \"uniform\"\nlow = \"3 in\"\nhigh = \"8 in\"\n";
+        assert!(crate::parse_seat("s.toml", seat).is_ok());
+        assert_eq!(parse(seat).unwrap().unwrap().inputs.len(), 1);
+        let bad = seat.replace("\"3 in\"", "\"9 in\"");
+        let e = crate::parse_seat("s.toml", &bad).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "s.toml:6:1: uncertainty.ELB: `low` (9) is above `high` (8)"
+        );
+        let catalog = crate::builtin::catalog().unwrap();
+        let test = "[test]\nid = \"t\"\npulse = \"fig17:3\"\nseat = \"B\"\nload_limiter = \"5660 lbf\"\nquo = 0.2\n\
+                    [uncertainty.friction_slip]\ndistribution = \"discrete\"\nvalues = [\"contact\"]\n";
+        let e = crate::parse_test("t.toml", test, &catalog)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("t.toml:9:11: uncertainty.friction_slip.values[0]: expected one of"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn a_choice_takes_valid_indices_only() {
         let r = Reading::FrictionSlip;
         assert!(
