@@ -232,6 +232,35 @@ mod tests {
     }
 
     #[test]
+    fn readings_make_their_own_models_and_equal_single_runs() {
+        let sets = sets();
+        let (p, s) = &sets[0];
+        let slip = Readings {
+            friction_slip: FrictionSlip::ContactPoint,
+            ..Readings::default()
+        };
+        let batch = Batch::with_readings([(p, s, Readings::default()), (p, s, slip)]);
+        assert_eq!(batch.distinct_models(), 2);
+        let pulse = Triangle::new(20.0, 0.1, 0.2);
+        let opts = RunOptions {
+            t_end_s: 0.2,
+            output_interval_s: 0.0,
+            ..RunOptions::default()
+        };
+        let out = batch.run(|_| &pulse, |_| Ok(opts), |_, tr| tr.peaks, |_, _, _| {});
+        let alone = |r: Readings| {
+            let m = Model::new(p.clone(), *s)
+                .unwrap()
+                .with_friction_slip(r.friction_slip)
+                .with_cushion_angle(r.cushion_angle);
+            run(&m, &pulse, &opts).unwrap().peaks
+        };
+        assert_eq!(out[0].as_ref().unwrap(), &alone(Readings::default()));
+        assert_eq!(out[1].as_ref().unwrap(), &alone(slip));
+        assert_ne!(out[0].as_ref().unwrap(), out[1].as_ref().unwrap());
+    }
+
+    #[test]
     fn a_refused_set_fails_only_its_own_members() {
         let mut sets = sets();
         sets[1].0.w[1] = -5.0;
