@@ -28,10 +28,13 @@ pub mod learned;
 pub mod lockstep;
 pub mod msg;
 pub mod plan;
+pub mod playback;
 pub mod room;
 pub mod rt;
 pub mod runner;
 pub mod rx;
+pub mod setup;
+pub mod shot_summary;
 pub mod signal;
 pub mod tune;
 
