@@ -22,9 +22,20 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use crate::error::ModelError;
-use crate::model::Model;
+use crate::model::{CushionAngle, FrictionSlip, Model};
 use crate::params::{Scenario, SeatParams};
 use crate::sim::{PulseInput, RunOptions, Trace, run};
+
+/// The readings of the model a parameter set does not carry: which velocity
+/// sets the seat friction (Eq. 22) and which angle the cushion moment uses
+/// (Eq. 21). The default is the model's default (the equations as printed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Readings {
+    /// The velocity of Eq. 22's friction coefficient.
+    pub friction_slip: FrictionSlip,
+    /// The thigh angle of Eq. 21's cushion moment.
+    pub cushion_angle: CushionAngle,
+}
 
 /// N parameter sets built into their models, each distinct set once.
 #[derive(Debug)]
@@ -43,24 +54,39 @@ impl Batch {
     where
         I: IntoIterator<Item = (&'a SeatParams, &'a Scenario)>,
     {
+        Batch::with_readings(sets.into_iter().map(|(p, s)| (p, s, Readings::default())))
+    }
+
+    /// Like [`Batch::new`], each set with its own [`Readings`] (Monte Carlo
+    /// over the readings of Eqs. 21–22); equal sets with equal readings
+    /// share one model.
+    pub fn with_readings<'a, I>(sets: I) -> Batch
+    where
+        I: IntoIterator<Item = (&'a SeatParams, &'a Scenario, Readings)>,
+    {
         // Exact identity of a parameter set: `Debug` prints every f64 in its
         // shortest round-trip form, so equal keys mean equal values.
         let mut index: HashMap<String, usize> = HashMap::new();
-        let mut distinct: Vec<(&SeatParams, &Scenario)> = Vec::new();
+        let mut distinct: Vec<(&SeatParams, &Scenario, Readings)> = Vec::new();
         let mut member_model = Vec::new();
-        for (p, s) in sets {
-            let key = format!("{p:?}{s:?}");
+        for (p, s, r) in sets {
+            let key = format!("{p:?}{s:?}{r:?}");
             let next = distinct.len();
             let k = *index.entry(key).or_insert(next);
             if k == next {
-                distinct.push((p, s));
+                distinct.push((p, s, r));
             }
             member_model.push(k);
         }
         let models = distinct
             .par_iter()
             .with_max_len(1)
-            .map(|(p, s)| Model::new((*p).clone(), **s))
+            .map(|(p, s, r)| {
+                Model::new((*p).clone(), **s).map(|m| {
+                    m.with_friction_slip(r.friction_slip)
+                        .with_cushion_angle(r.cushion_angle)
+                })
+            })
             .collect();
         Batch {
             models,
@@ -203,6 +229,35 @@ mod tests {
                 .value
         };
         assert!(belt(0) != belt(2));
+    }
+
+    #[test]
+    fn readings_make_their_own_models_and_equal_single_runs() {
+        let sets = sets();
+        let (p, s) = &sets[0];
+        let slip = Readings {
+            friction_slip: FrictionSlip::ContactPoint,
+            ..Readings::default()
+        };
+        let batch = Batch::with_readings([(p, s, Readings::default()), (p, s, slip)]);
+        assert_eq!(batch.distinct_models(), 2);
+        let pulse = Triangle::new(20.0, 0.1, 0.2);
+        let opts = RunOptions {
+            t_end_s: 0.2,
+            output_interval_s: 0.0,
+            ..RunOptions::default()
+        };
+        let out = batch.run(|_| &pulse, |_| Ok(opts), |_, tr| tr.peaks, |_, _, _| {});
+        let alone = |r: Readings| {
+            let m = Model::new(p.clone(), *s)
+                .unwrap()
+                .with_friction_slip(r.friction_slip)
+                .with_cushion_angle(r.cushion_angle);
+            run(&m, &pulse, &opts).unwrap().peaks
+        };
+        assert_eq!(out[0].as_ref().unwrap(), &alone(Readings::default()));
+        assert_eq!(out[1].as_ref().unwrap(), &alone(slip));
+        assert_ne!(out[0].as_ref().unwrap(), out[1].as_ref().unwrap());
     }
 
     #[test]

@@ -15,6 +15,8 @@
 //!   run's charts.
 //! - [`chapter2`]: the report's Chapter 2 groups run and checked, as an
 //!   atlas document and a JSON summary.
+//! - [`uncertainty`]: prediction corridors: Monte Carlo over the uncertain
+//!   readings, peak bands, time bands and sensitivities (issue 15).
 //!
 //! It sits above `sled-model` (pure, knows no pulses or files) and
 //! `sled-config` (files) because it needs both, and below the binary. It
@@ -29,5 +31,6 @@ pub mod run;
 pub mod sim;
 pub mod sweep;
 pub mod text;
+pub mod uncertainty;
 
 pub use error::{Context, Result, StudyError};
