@@ -263,3 +263,52 @@ fn bad_input_names_the_argument() {
     fails_with(&["sim", "--set", "W1=-3"], &["W1", "greater than zero"]);
     fails_with(&["sim", "--t-end", "0s"], &["--t-end", "positive"]);
 }
+
+/// `--uncertainty N --seed S`: the issue's `"uncertainty"` object, with the
+/// same peak keys as `"peaks"`, every nominal peak inside its own 5–95 %
+/// band (the deterministic run is the corridor's nominal member), the same
+/// bands to the last digit for the same seed, other bands for another.
+#[test]
+fn uncertainty_gives_each_peak_a_band_that_holds_the_deterministic_run() {
+    let args = ["sim", "--json", "--uncertainty", "32", "--seed", "11"];
+    let a = json(&args);
+    let u = &a["uncertainty"];
+    assert_eq!(u["samples"], 32);
+    assert_eq!(u["seed"], 11);
+    assert_eq!(u["failed"], 0);
+    let peaks = a["peaks"].as_object().unwrap();
+    let bands = u["peaks"].as_object().unwrap();
+    let mut keys: Vec<&String> = peaks.keys().collect();
+    let mut band_keys: Vec<&String> = bands.keys().collect();
+    keys.sort();
+    band_keys.sort();
+    assert_eq!(keys, band_keys);
+    for k in KEYS {
+        let b = &bands[k];
+        let (lo, mid, hi) = (
+            b["p05"].as_f64().unwrap(),
+            b["p50"].as_f64().unwrap(),
+            b["p95"].as_f64().unwrap(),
+        );
+        assert!(lo <= mid && mid <= hi, "{k}: {b}");
+        let v = peaks[k]["value"].as_f64().unwrap();
+        assert!(lo <= v && v <= hi, "{k}: deterministic {v} outside {b}");
+        let s = u["sensitivity"][k].as_array().unwrap();
+        assert!(!s.is_empty() && s[0]["code"].is_string(), "{k}: {s:?}");
+    }
+    // The belt load is the Chapter 2 headline: its band has a width.
+    let belt = &bands["belt_load_lbf"];
+    assert!(belt["p95"].as_f64().unwrap() > belt["p05"].as_f64().unwrap());
+    assert_eq!(json(&args)["uncertainty"], *u, "same seed, same bands");
+    let other = json(&["sim", "--json", "--uncertainty", "32", "--seed", "12"]);
+    assert_ne!(other["uncertainty"]["peaks"], u["peaks"]);
+}
+
+#[test]
+fn uncertainty_refuses_fewer_than_two_samples_and_a_seed_alone() {
+    fails_with(
+        &["sim", "--uncertainty", "1"],
+        &["at least 2 samples, got 1"],
+    );
+    fails_with(&["sim", "--seed", "3"], &["--uncertainty"]);
+}

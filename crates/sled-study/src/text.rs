@@ -97,6 +97,46 @@ pub fn sim_text(s: &Setup, run: RunNames, trace: &Trace, wall_s: f64) -> String 
 
 /// One chart per design variable against time, each with its file stem
 /// (`belt_load_lbf`), titled `<variable>, <title>`.
+/// The prediction corridors of `sledctl sim --uncertainty N`: per peak key
+/// the nominal run's peak, the 5–95 % band of the samples and the input
+/// that drives it most (Spearman's rank correlation).
+pub fn uncertainty_text(u: &crate::uncertainty::Uncertainty) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "\nprediction corridors: {} samples (Latin hypercube, seed {}) of {} uncertain readings and model choices{}",
+        u.samples,
+        u.seed,
+        u.inputs.len(),
+        if u.failed > 0 {
+            format!(", {} failed and left out", u.failed)
+        } else {
+            String::new()
+        }
+    );
+    let _ = writeln!(
+        t,
+        "  {:<28} {:>10} {:>10} {:>10} {:>10}  unit  most driven by",
+        "peak", "nominal", "p05", "p50", "p95"
+    );
+    for p in &u.peaks {
+        let driver = p
+            .sensitivity
+            .first()
+            .filter(|s| s.index != 0.0)
+            .map_or_else(
+                || "-".to_string(),
+                |s| format!("{} (ρ {:+.2})", s.code, s.index),
+            );
+        let _ = writeln!(
+            t,
+            "  {:<28} {:>10.4} {:>10.4} {:>10.4} {:>10.4}  {:<5} {driver}",
+            p.key, p.nominal, p.band.p05, p.band.p50, p.band.p95, p.unit
+        );
+    }
+    t
+}
+
 pub fn sim_charts(title: &str, series: &[DesignSample]) -> Vec<(&'static str, LineChart)> {
     DesignVariables::TABLE
         .iter()

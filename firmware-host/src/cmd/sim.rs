@@ -18,7 +18,7 @@ use sled_model::sweep::DesignSample;
 use sled_model::{Method, RunOptions, SeatLaw};
 use sled_study::input::CodeValue;
 use sled_study::sim::{RunNames, SimOut, SimRequest, seat_failed_sentence, series_csv};
-use sled_study::text;
+use sled_study::{text, uncertainty};
 
 use super::common;
 
@@ -77,6 +77,15 @@ pub struct Args {
     /// Print one JSON document.
     #[arg(long)]
     json: bool,
+    /// Also run N Monte Carlo samples of the uncertain Table II readings and
+    /// model choices (their shipped distributions, docs/model.md "Uncertain
+    /// readings"): each peak's 5–95 % band and what drives it.
+    #[arg(long, value_name = "N")]
+    uncertainty: Option<usize>,
+    /// The seed of the Monte Carlo design (the same seed gives the same
+    /// bands to the last digit).
+    #[arg(long, value_name = "S", requires = "uncertainty")]
+    seed: Option<u64>,
     /// Write the time series (every design variable, units in the header) to
     /// this CSV file (`-`: stdout).
     #[arg(long, value_name = "FILE")]
@@ -223,12 +232,31 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let title = format!("{}, seat {}", s.pulse.id, s.preset.name);
         write_plots(dir, args.format, &title, &series)?;
     }
+    let corridors = match args.uncertainty {
+        Some(n) => {
+            let mut mc =
+                uncertainty::Options::new(n, args.seed.unwrap_or(uncertainty::DEFAULT_SEED));
+            mc.run.method = args.method.method();
+            mc.run.t_end_s = args.t_end;
+            let spec = uncertainty::default_spec(&s.params, &s.scenario);
+            Some(uncertainty::run(&s, &spec, &mc, &|_, _| {})?)
+        }
+        None => None,
+    };
     let csv_to_stdout = args.csv.as_deref() == Some(Path::new("-"));
     if args.json {
         let out = SimOut::new(&s, args.names(), &trace, wall_s);
-        common::print(&(serde_json::to_string_pretty(&out)? + "\n"))?;
+        let mut doc = serde_json::to_value(&out)?;
+        if let (Some(u), Some(obj)) = (&corridors, doc.as_object_mut()) {
+            obj.insert("uncertainty".into(), serde_json::to_value(u.json())?);
+        }
+        common::print(&(serde_json::to_string_pretty(&doc)? + "\n"))?;
     } else if !csv_to_stdout {
-        common::print(&text::sim_text(&s, args.names(), &trace, wall_s))?;
+        let mut t = text::sim_text(&s, args.names(), &trace, wall_s);
+        if let Some(u) = &corridors {
+            t.push_str(&text::uncertainty_text(u));
+        }
+        common::print(&t)?;
     } else if let Some(t) = trace.seat_failed_s {
         eprintln!("{}", seat_failed_sentence(t, &s.params));
     }
