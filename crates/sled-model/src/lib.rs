@@ -25,6 +25,7 @@ pub mod model;
 pub mod output;
 pub mod params;
 pub mod sim;
+pub mod stats;
 pub mod study;
 pub mod sweep;
 pub mod table2;

@@ -26,42 +26,7 @@ pub(super) fn spread(xs: &[f64]) -> f64 {
     if hi > 0.0 { (hi - lo) / hi } else { 0.0 }
 }
 
-pub(super) fn ranks(xs: &[f64]) -> Vec<f64> {
-    let mut idx: Vec<usize> = (0..xs.len()).collect();
-    idx.sort_by(|&a, &b| xs[a].total_cmp(&xs[b]));
-    let mut r = vec![0.0; xs.len()];
-    let mut i = 0;
-    while i < idx.len() {
-        let mut j = i;
-        while j + 1 < idx.len() && xs[idx[j + 1]] == xs[idx[i]] {
-            j += 1;
-        }
-        let avg = (i + j) as f64 / 2.0 + 1.0;
-        for k in i..=j {
-            r[idx[k]] = avg;
-        }
-        i = j + 1;
-    }
-    r
-}
-
-/// Spearman's rank correlation (Pearson on ranks, ties averaged).
-pub(super) fn spearman(xs: &[f64], ys: &[f64]) -> f64 {
-    let (rx, ry) = (ranks(xs), ranks(ys));
-    let n = rx.len() as f64;
-    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in rx.iter().zip(&ry) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx) * (a - mx);
-        syy += (b - my) * (b - my);
-    }
-    if sxx == 0.0 || syy == 0.0 {
-        0.0
-    } else {
-        sxy / (sxx * syy).sqrt()
-    }
-}
+pub(super) use crate::stats::spearman;
 
 /// Whether the maximum of `xs` comes on a secondary peak (see [`VOCABULARY`]).
 pub(super) fn on_secondary_peak(xs: &[f64]) -> Option<bool> {

@@ -20,7 +20,6 @@
 
 mod design;
 mod dist;
-mod stats;
 
 use serde::Serialize;
 use serde::ser::SerializeMap;
@@ -31,7 +30,7 @@ use sled_model::{
 
 pub use design::{SplitMix64, latin_hypercube};
 pub use dist::{normal_cdf, normal_quantile, quantile};
-pub use stats::{p05_p50_p95, percentile, spearman};
+pub use sled_model::stats::{p05_p50_p95, percentile, spearman};
 
 use crate::error::{Context, Result, StudyError};
 use crate::input::ShapePulse;

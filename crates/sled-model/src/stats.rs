@@ -1,6 +1,7 @@
-//! Statistics of a sample: percentiles and Spearman's rank correlation.
-//! Plain, ordered arithmetic: the same numbers in the same order give the
-//! same result to the bit.
+//! Statistics of a sample: percentiles and Spearman's rank correlation,
+//! for the Chapter 2 atlas's observations and the prediction corridors
+//! (`sled_study::uncertainty`) alike. Plain, ordered arithmetic: the same
+//! numbers in the same order give the same result to the bit.
 
 /// The `q`-quantile (0 ≤ q ≤ 1) of `sorted` (ascending, not empty), by
 /// linear interpolation between order statistics (Hyndman and Fan's type 7,
