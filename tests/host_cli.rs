@@ -14,8 +14,8 @@
 //! countdown (the fastest the sequence fits in on a loaded machine) and
 //! skip the HTML report except where the report is the point. They run
 //! with no retry, on a rig whose watchdogs ride through a VM pause
-//! ([`mock_rig`]), and abort on 20 consecutive control-loop overruns
-//! instead of 5: the shared 2-core test machine (a VM next to other
+//! ([`mock_rig`]), and abort on 200 consecutive control-loop overruns
+//! instead of 5 ([`OVERRUN_ABORT`]): the shared 2-core test machine (a VM next to other
 //! builds) stalls the loop for several milliseconds now and then, and
 //! these tests are about the other aborts.
 #![allow(clippy::unwrap_used)]
@@ -145,6 +145,13 @@ fn mock_rig() -> PathBuf {
 /// The heartbeat timeouts of [`mock_rig`], ms.
 const WATCHDOG_MS: f64 = 300.0;
 
+/// Consecutive 1 ms control-loop overruns that abort these shots: 200, so a
+/// VM pause shorter than the rig's watchdogs does not end a shot that is
+/// about something else (a 20-overrun streak did, once in a `.ci/run` at
+/// load: "control loop overran 20 periods in a row"). The 5-overrun default
+/// is tested on the control thread (`ctl::tests`).
+const OVERRUN_ABORT: &str = "200";
+
 /// A `sledctl run` of the standard test on `bus`, recording into `out`.
 fn run_cmd(bus: &str, out: &Path, rig: &Path, extra: &[&str]) -> Command {
     let mut c = Command::new(SLEDCTL);
@@ -154,7 +161,7 @@ fn run_cmd(bus: &str, out: &Path, rig: &Path, extra: &[&str]) -> Command {
         "--yes",
         "--json",
         "--overrun-abort",
-        "20",
+        OVERRUN_ABORT,
     ]);
     if !extra.contains(&"--countdown") {
         c.args(["--countdown", "2 s"]);
@@ -444,7 +451,13 @@ fn tune_saves_the_learned_command_after_each_shot_and_a_later_run_flies_it() {
         .arg("--rig")
         .arg(&rig)
         .args(["--test", "standard", "--shots", "2", "--yes", "--json"])
-        .args(["--countdown", "2 s", "--no-report", "--overrun-abort", "20"])
+        .args([
+            "--countdown",
+            "2 s",
+            "--no-report",
+            "--overrun-abort",
+            OVERRUN_ABORT,
+        ])
         .args(["--bus", &bus])
         .arg("--out")
         .arg(dir.path())
