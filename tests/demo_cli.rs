@@ -66,6 +66,31 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
         );
     }
 
+    // The prediction corridor: every channel with a simulated counterpart
+    // has its 90 % band and its verdict, the others neither.
+    assert_eq!(v["corridor"]["samples"], 200, "{}", v["corridor"]);
+    assert_eq!(v["corridor"]["seed"], 1967);
+    for (ch, p) in v["peaks"].as_object().unwrap() {
+        let simulated = !p["sim_output"].is_null();
+        assert_eq!(p["band"].is_object(), simulated, "{ch}: {p}");
+        assert_eq!(p["inside_band"].is_boolean(), simulated, "{ch}: {p}");
+        if simulated {
+            let b = |k: &str| p["band"][k].as_f64().unwrap();
+            let m = p["measured"].as_f64().unwrap();
+            assert!(b("p05") <= b("p50") && b("p50") <= b("p95"), "{ch}: {p}");
+            assert_eq!(
+                p["inside_band"].as_bool().unwrap(),
+                b("p05") <= m && m <= b("p95"),
+                "{ch}: {p}"
+            );
+        }
+    }
+    assert_eq!(
+        v["peaks"]["belt_load"]["inside_band"], true,
+        "{}",
+        v["peaks"]
+    );
+
     // The record: complete, and with its report beside it.
     let record = Path::new(v["record"].as_str().unwrap());
     assert!(
@@ -169,4 +194,28 @@ fn sledctl_log_shows_state_transitions_and_recorder_flushes_and_is_quiet_by_defa
     let quiet = run(None);
     assert!(!quiet.contains("sled_host::runner"), "{quiet}");
     assert!(!quiet.contains("sled_record::writer"), "{quiet}");
+}
+
+/// A corridor of one sample has no spread: refused before anything runs,
+/// naming the option.
+#[test]
+fn demo_refuses_a_corridor_of_one_sample() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_sledctl"))
+        .args([
+            "demo",
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--corridor",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--corridor") && stderr.contains("2 to 100000"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }

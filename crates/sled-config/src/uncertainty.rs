@@ -76,6 +76,32 @@ pub enum Distribution {
 }
 
 impl Distribution {
+    /// The distribution for people, its numbers in `unit` (`uniform 3 to 8
+    /// in`, `discrete {0.8, 8} in`); no unit for a choice's indices.
+    pub fn describe(&self, unit: &str) -> String {
+        let u = if unit.is_empty() || unit == "1" {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
+        match self {
+            Distribution::Uniform { low, high } => format!("uniform {low} to {high}{u}"),
+            Distribution::Normal {
+                mean,
+                sd,
+                low,
+                high,
+            } => format!("normal {mean}{u} sd {sd}{u}, within {low} to {high}{u}"),
+            Distribution::Triangular { low, mode, high } => {
+                format!("triangular {low} to {high}{u}, most likely {mode}{u}")
+            }
+            Distribution::Discrete { values } => {
+                let v: Vec<String> = values.iter().map(|x| x.to_string()).collect();
+                format!("one of {{{}}}{u}", v.join(", "))
+            }
+        }
+    }
+
     /// The distribution's name as files write it.
     pub fn kind(&self) -> &'static str {
         match self {

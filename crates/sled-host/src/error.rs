@@ -26,6 +26,8 @@ pub enum HostError {
     Record(sled_record::RecordError),
     #[error("the analysis: {0}")]
     Analysis(sled_analysis::AnalysisError),
+    #[error("the prediction corridor: {0}")]
+    Corridor(sled_study::StudyError),
     #[error("the learning update: {0}")]
     Ilc(crate::ilc::IlcError),
     #[error("{path}: {what}: {cause}")]

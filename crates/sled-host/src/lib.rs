@@ -20,6 +20,7 @@ pub use sled_control::{abort, control, ilc, limits, preshot, state, timer_check,
 pub use sled_analysis::shot_acceptance as acceptance;
 pub mod alloc_count;
 pub mod channels;
+pub mod corridor;
 pub mod cosim;
 pub mod ctl;
 pub mod error;

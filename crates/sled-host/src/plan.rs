@@ -229,7 +229,11 @@ impl Plan {
         // The prediction: the simulator on the command pulse.
         let (params, scenario) = req.test.model_inputs(&req.seat)?;
         let model = sled_model::Model::new(params, scenario)?;
-        let prediction = predict(&model, &command_mps2, dt, hold_end, brake_start)?;
+        let prediction = predict(
+            &model,
+            &CommandPulse::new(&command_mps2, dt, hold_end, brake_start),
+            hold_end,
+        )?;
         warnings.extend(prediction_warnings(&prediction, &channels, &req.test));
 
         // Limits in force during the shot: over-travel a little past the
@@ -305,6 +309,21 @@ impl Plan {
                 check_stuck: true,
             })
             .collect()
+    }
+
+    /// The command pulse the prediction runs on.
+    pub fn command_pulse(&self) -> CommandPulse {
+        CommandPulse::new(
+            &self.command_mps2,
+            self.profile.trajectory.dt_s,
+            self.hold_end,
+            self.brake_start,
+        )
+    }
+
+    /// Start of the command pulse, s after fire (the prediction's origin).
+    pub fn pulse_start_s(&self) -> f64 {
+        self.hold_end as f64 * self.profile.trajectory.dt_s
     }
 
     /// A new lockstep engine for this plan's model.
@@ -413,44 +432,59 @@ impl Plan {
     }
 }
 
-/// Runs the simulator on the command between the end of the hold and the
-/// start of braking; times in the result are s after fire.
-fn predict(
-    model: &Model,
-    command_mps2: &[f64],
-    dt: f64,
-    hold_end: usize,
-    brake_start: usize,
-) -> Result<Prediction> {
-    let pulse: Vec<f64> = command_mps2
-        .get(hold_end..brake_start.min(command_mps2.len()))
-        .unwrap_or(&[])
-        .iter()
-        .map(|a| a / G)
-        .collect();
-    let n = pulse.len();
-    let input = move |t: f64| -> f64 {
-        if n == 0 || t < 0.0 {
+/// The command between the end of the hold and the start of braking as the
+/// simulator's floor pulse: G of deceleration, linear between the control
+/// periods' samples, t = 0 at the end of the hold. The one input of the
+/// prediction and of its corridor ([`crate::corridor`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommandPulse {
+    pulse_g: Vec<f64>,
+    dt_s: f64,
+}
+
+impl CommandPulse {
+    fn new(command_mps2: &[f64], dt_s: f64, hold_end: usize, brake_start: usize) -> CommandPulse {
+        let pulse_g = command_mps2
+            .get(hold_end..brake_start.min(command_mps2.len()))
+            .unwrap_or(&[])
+            .iter()
+            .map(|a| a / G)
+            .collect();
+        CommandPulse { pulse_g, dt_s }
+    }
+
+    /// How the simulator runs on it: to its end (at least one period),
+    /// output every control period.
+    pub fn run_options(&self) -> RunOptions {
+        RunOptions {
+            t_end_s: (self.pulse_g.len() as f64 * self.dt_s).max(self.dt_s),
+            output_interval_s: self.dt_s,
+            ..RunOptions::default()
+        }
+    }
+}
+
+impl sled_model::PulseInput for CommandPulse {
+    fn pulse_g(&self, t_s: f64) -> f64 {
+        let n = self.pulse_g.len();
+        if n == 0 || t_s < 0.0 {
             return 0.0;
         }
-        let x = t / dt;
+        let x = t_s / self.dt_s;
         let i = x.floor() as usize;
         if i + 1 >= n {
-            return pulse.last().copied().unwrap_or(0.0);
+            return self.pulse_g.last().copied().unwrap_or(0.0);
         }
         let w = x - i as f64;
-        pulse[i] * (1.0 - w) + pulse[i + 1] * w
-    };
-    let t_end = n as f64 * dt;
-    let trace = sled_model::run(
-        model,
-        &input,
-        &RunOptions {
-            t_end_s: t_end.max(dt),
-            output_interval_s: dt,
-            ..RunOptions::default()
-        },
-    )?;
+        self.pulse_g[i] * (1.0 - w) + self.pulse_g[i + 1] * w
+    }
+}
+
+/// Runs the simulator on the command pulse ([`CommandPulse`]); times in the
+/// result are s after fire.
+fn predict(model: &Model, pulse: &CommandPulse, hold_end: usize) -> Result<Prediction> {
+    let dt = pulse.dt_s;
+    let trace = sled_model::run(model, pulse, &pulse.run_options())?;
     let offset = hold_end as f64 * dt;
     let names = design_signals();
     let peaks = names

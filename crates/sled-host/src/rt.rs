@@ -97,6 +97,18 @@ pub fn apply(req: &RtRequest) -> RtGrant {
     grant
 }
 
+/// Lowers the calling thread's scheduling priority to `nice` (0 to 19) for
+/// background work beside a shot (the prediction corridor), so it never
+/// competes with the receive thread and the supervisor, which run at the
+/// default priority. Linux keeps the nice value per thread, so
+/// `setpriority(PRIO_PROCESS, 0, ..)` changes this thread only. Best effort:
+/// the error is returned for the caller to say.
+pub fn lower_this_thread_priority(nice: i32) -> Result<(), String> {
+    // SAFETY: setpriority has no memory preconditions; 0 names the caller.
+    let rc = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, nice.clamp(0, 19)) };
+    if rc == 0 { Ok(()) } else { Err(errno_text()) }
+}
+
 fn pin_to_cpu(cpu: usize) -> Result<String, String> {
     // SAFETY: sysconf has no preconditions.
     let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };

@@ -10,6 +10,7 @@ use std::path::Path;
 use serde::Serialize;
 use sled_record::describe::gaps_lines;
 
+use crate::corridor::ChannelBand;
 use crate::plan::Plan;
 use crate::preshot::ChannelZero;
 use crate::runner::{LiveStatus, Outcome, ShotResult};
@@ -26,6 +27,12 @@ pub struct PeakJson {
     /// The simulator on the command pulse, before the shot.
     pub predicted: Option<f64>,
     pub sim_output: Option<String>,
+    /// The prediction's 90 % band (with a corridor), in `unit`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub band: Option<ChannelBand>,
+    /// Whether `measured` lies in `band`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inside_band: Option<bool>,
 }
 
 /// The JSON object of a shot (`run --json`, `demo --json`).
@@ -41,6 +48,8 @@ pub fn json(r: &ShotResult, report: Option<&Path>, plan: &Plan) -> serde_json::V
                 simulated: p.lockstep,
                 predicted: p.prediction,
                 sim_output: p.sim.clone(),
+                band: p.band,
+                inside_band: p.inside_band,
             },
         );
     }
@@ -61,6 +70,7 @@ pub fn json(r: &ShotResult, report: Option<&Path>, plan: &Plan) -> serde_json::V
             "peak_position_m": r.sled_peak_position_m,
         },
         "simulated": r.simulated,
+        "corridor": r.corridor,
         "acceptance": r.acceptance,
         "realtime": r.realtime,
         "loop_timing": r.loop_timing,
@@ -112,22 +122,46 @@ pub fn summary(r: &ShotResult, report: Option<&Path>, report_error: Option<&str>
         }
     }
     if r.peaks.iter().any(|p| p.measured.is_some()) {
+        let banded = r.peaks.iter().any(|p| p.band.is_some());
         _ = writeln!(
             o,
-            "  {:20} {:>12} {:>12} {:>12}",
-            "channel", "measured", "simulated", "predicted"
+            "  {:20} {:>12} {:>12} {:>12}{}",
+            "channel",
+            "measured",
+            "simulated",
+            "predicted",
+            if banded {
+                format!(" {:>23} unit    verdict", "90 % band")
+            } else {
+                String::new()
+            }
         );
         let f = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.1}"));
         for p in &r.peaks {
-            _ = writeln!(
-                o,
-                "  {:20} {:>12} {:>12} {:>12} {}",
+            let band = match (banded, p.band) {
+                (false, _) => String::new(),
+                (true, None) => format!(" {:>23}", "-"),
+                (true, Some(b)) => format!(" {:>23}", format!("{:.1} to {:.1}", b.p05, b.p95)),
+            };
+            let verdict = match (p.inside_band, p.band) {
+                (Some(true), _) => "  inside the band",
+                // The limiter's load at its setting, a harness not worn:
+                // a band of no width holds no measurement.
+                (Some(false), Some(b)) if b.p05 == b.p95 => {
+                    "  OUTSIDE the band (it has no width: no uncertain reading moves this peak)"
+                }
+                (Some(false), _) => "  OUTSIDE the band",
+                (None, _) => "",
+            };
+            let line = format!(
+                "  {:20} {:>12} {:>12} {:>12}{band} {:7}{verdict}",
                 p.channel,
                 f(p.measured),
                 f(p.lockstep),
                 f(p.prediction),
                 p.unit
             );
+            _ = writeln!(o, "{}", line.trim_end());
         }
     }
     if let Some(g) = &r.missing_samples {
@@ -312,7 +346,9 @@ pub fn tune_text(r: &TuneResult) -> String {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
+    use crate::runner::ChannelPeaks;
 
     fn ended(outcome: Outcome) -> ShotResult {
         ShotResult {
@@ -324,6 +360,7 @@ mod tests {
             sled_peak_velocity_mps: Some(12.25),
             sled_peak_position_m: Some(1.5),
             simulated: Vec::new(),
+            corridor: None,
             acceptance: None,
             realtime: String::new(),
             loop_timing: None,
@@ -335,6 +372,41 @@ mod tests {
             measured_sled: Vec::new(),
             command_mps2: Vec::new(),
         }
+    }
+
+    #[test]
+    fn summary_gives_each_banded_channel_its_band_and_verdict() {
+        let mut r = ended(Outcome::Completed);
+        let peak = |channel: &str, measured: f64, band: Option<(f64, f64)>| ChannelPeaks {
+            channel: channel.into(),
+            unit: "lbf".into(),
+            sim: band.map(|_| channel.to_string()),
+            measured: Some(measured),
+            measured_time_s: Some(0.1),
+            lockstep: band.map(|_| measured),
+            prediction: band.map(|_| measured),
+            band: band.map(|(p05, p95)| ChannelBand {
+                p05,
+                p50: 0.5 * (p05 + p95),
+                p95,
+            }),
+            inside_band: band.map(|(a, b)| a <= measured && measured <= b),
+        };
+        r.peaks = vec![
+            peak("belt_load", 5100.0, Some((5000.0, 5200.0))),
+            peak("rear_leg_vertical", 4000.0, Some((4100.0, 4500.0))),
+            peak("head_accel_x", 90.0, None),
+        ];
+        let text = summary(&r, None, None);
+        assert!(text.contains("90 % band"), "{text}");
+        let line = |name: &str| text.lines().find(|l| l.contains(name)).unwrap().to_string();
+        assert!(line("belt_load").contains("5000.0 to 5200.0"), "{text}");
+        assert!(line("belt_load").ends_with("inside the band"), "{text}");
+        assert!(
+            line("rear_leg_vertical").ends_with("OUTSIDE the band"),
+            "{text}"
+        );
+        assert!(!line("head_accel_x").contains("band"), "{text}");
     }
 
     #[test]

@@ -362,3 +362,84 @@ fn tuning_brings_the_pulse_inside_its_rule_and_a_later_plan_flies_it() {
     let later = Plan::build(req).unwrap();
     assert!(later.learned.is_some(), "{:?}", later.warnings);
 }
+
+/// Shows the plan, then the corridor, then asks: the order the operator
+/// sees them in.
+#[derive(Default)]
+struct Seen(Vec<&'static str>);
+
+impl sled_host::runner::Observer for Seen {
+    fn plan(&mut self, _plan: &Plan) {
+        self.0.push("plan");
+    }
+    fn corridor(&mut self, _plan: &Plan, _c: &sled_host::corridor::Corridor) {
+        self.0.push("corridor");
+    }
+    fn confirm(&mut self, _plan: &Plan) -> bool {
+        self.0.push("confirm");
+        true
+    }
+}
+
+#[test]
+fn a_shot_with_a_corridor_shows_it_before_the_confirmation_and_judges_every_simulated_channel() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut w = world(4, &[]);
+    let mut opts = options(dir.path());
+    opts.yes = false;
+    opts.corridor = Some(sled_host::corridor::CorridorOptions {
+        samples: 30,
+        seed: 11,
+    });
+    let mut seen = Seen::default();
+    let plan = plan();
+    let r = run_shot_cosim(&plan, &opts, &mut w, &mut seen).unwrap();
+    assert_eq!(r.outcome, Outcome::Completed, "{:?}", r.warnings);
+    assert_eq!(seen.0, ["plan", "corridor", "confirm"]);
+    // Every channel with a simulated counterpart has a band and a verdict,
+    // the others neither.
+    for p in &r.peaks {
+        assert_eq!(p.band.is_some(), p.sim.is_some(), "{}", p.channel);
+        assert_eq!(p.inside_band.is_some(), p.sim.is_some(), "{}", p.channel);
+        if let (Some(b), Some(m), Some(inside)) = (p.band, p.measured, p.inside_band) {
+            assert_eq!(inside, b.p05 <= m && m <= b.p95, "{}", p.channel);
+        }
+    }
+    let belt = r.peaks.iter().find(|p| p.channel == "belt_load").unwrap();
+    let b = belt.band.unwrap();
+    assert!(b.p05 < belt.prediction.unwrap() && belt.prediction.unwrap() < b.p95);
+    // The record keeps the corridor: its metadata and both time bands.
+    let meta = r.corridor.clone().unwrap();
+    assert_eq!(
+        (meta.samples, meta.seed, meta.pulse.as_str()),
+        (30, 11, "command")
+    );
+    let rec = Record::open(r.record.as_ref().unwrap()).unwrap();
+    let kept: sled_record::shot::CorridorMeta = rec
+        .metadata_as(sled_record::shot::META_CORRIDOR)
+        .unwrap()
+        .unwrap();
+    assert_eq!(kept, meta);
+    let low = rec.series("belt_load_p05").unwrap();
+    let high = rec.series("belt_load_p95").unwrap();
+    assert_eq!(low.kind, SignalKind::SimPrediction);
+    assert_eq!(low.values.len(), high.values.len());
+    assert!(low.values.len() > 100, "{} rows", low.values.len());
+    assert!(low.values.iter().zip(&high.values).all(|(a, b)| a <= b));
+    // The band rows start at the pulse, like the prediction.
+    assert!((low.time_s[0] - plan.pulse_start_s()).abs() < 1e-6);
+}
+
+#[test]
+fn a_shot_without_a_corridor_has_no_bands() {
+    let (r, _dir, _) = shot(5, &[]);
+    assert!(r.corridor.is_none());
+    assert!(
+        r.peaks
+            .iter()
+            .all(|p| p.band.is_none() && p.inside_band.is_none())
+    );
+    let rec = Record::open(r.record.as_ref().unwrap()).unwrap();
+    assert!(rec.metadata(sled_record::shot::META_CORRIDOR).is_none());
+    assert!(rec.series("belt_load_p05").is_err());
+}

@@ -271,3 +271,87 @@ pub const ATTACH_RIG: &str = "rig.toml";
 pub const ATTACH_TEST: &str = "test.toml";
 pub const ATTACH_SEAT: &str = "seat.toml";
 pub const ATTACH_DBC: &str = "sled.dbc";
+
+/// Metadata record: the shot's prediction corridor ([`CorridorMeta`]), the simulator's
+/// Monte Carlo over its uncertain readings on the command pulse (issue 15).
+pub const META_CORRIDOR: &str = "sledctl.corridor";
+/// The corridor's lower time band: group `corridor_p05` of kind `sim.prediction`
+/// (`/sim/prediction/corridor_p05`), one signal per design variable,
+/// `<name>`[`CORRIDOR_LOW`] (`belt_load_p05`), in its unit.
+pub const GROUP_SIM_CORRIDOR_LOW: &str = "corridor_p05";
+/// The upper time band: `/sim/prediction/corridor_p95`, `<name>`[`CORRIDOR_HIGH`].
+pub const GROUP_SIM_CORRIDOR_HIGH: &str = "corridor_p95";
+/// Suffix of a design variable's 5th-percentile curve.
+pub const CORRIDOR_LOW: &str = "_p05";
+/// Suffix of a design variable's 95th-percentile curve.
+pub const CORRIDOR_HIGH: &str = "_p95";
+
+/// One uncertain input of a corridor.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CorridorInput {
+    /// A Table II code (`ELB`), `friction_slip` or `cushion_angle`.
+    pub code: String,
+    /// Its unit in the report's system (`in`, `lb/in`), empty for a choice.
+    pub unit: String,
+    /// The distribution, for people (`uniform 3 to 8 in`).
+    pub distribution: String,
+    /// Why it is uncertain (docs/model.md).
+    pub reason: String,
+}
+
+/// How strongly one input drives one peak.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CorridorDriver {
+    /// The input's code.
+    pub code: String,
+    /// Spearman's rank correlation of the input with the peak, −1 to 1.
+    pub index: f64,
+}
+
+/// One peak's band.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CorridorPeak {
+    /// The key of `sledctl sim --json`'s `"peaks"` (`belt_load_lbf`).
+    pub key: String,
+    /// The design variable it is the peak of (`belt_load`), if it is one.
+    pub design: Option<String>,
+    /// The unit of the numbers (`lb`).
+    pub unit: String,
+    /// The deterministic run's peak (the prediction).
+    pub nominal: f64,
+    /// 5th, 50th and 95th percentiles of the peak over the samples.
+    pub p05: f64,
+    pub p50: f64,
+    pub p95: f64,
+    /// Every input, most influential first.
+    pub drivers: Vec<CorridorDriver>,
+}
+
+/// What [`META_CORRIDOR`] holds.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CorridorMeta {
+    /// Samples of the Monte Carlo.
+    pub samples: usize,
+    /// Its seed: the same seed gives the same corridor.
+    pub seed: u64,
+    /// Samples whose run failed (left out).
+    pub failed: usize,
+    /// The pulse it ran on (`command`: the command pulse, like the prediction;
+    /// `measured`: a replay's measured sled acceleration).
+    pub pulse: String,
+    /// Start of the simulated pulse, s after fire (the time bands' origin).
+    pub start_s: f64,
+    /// The inputs varied.
+    pub inputs: Vec<CorridorInput>,
+    /// One per peak key.
+    pub peaks: Vec<CorridorPeak>,
+}
+
+impl CorridorMeta {
+    /// The band of a design variable's peak (`belt_load`).
+    pub fn design_peak(&self, design: &str) -> Option<&CorridorPeak> {
+        self.peaks
+            .iter()
+            .find(|p| p.design.as_deref() == Some(design))
+    }
+}

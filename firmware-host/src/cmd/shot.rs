@@ -71,6 +71,28 @@ pub struct ShotOptions {
     #[arg(long, value_name = "N",
           value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub overrun_abort: Option<u32>,
+    /// Samples of the prediction corridor (the simulator's 90 % bands over
+    /// its uncertain readings), computed beside the pre-shot checks; 0: none.
+    #[arg(long, value_name = "N", default_value_t = 200,
+          value_parser = corridor_samples)]
+    pub corridor: usize,
+    /// Seed of the corridor's Monte Carlo (same seed, same bands).
+    #[arg(long, value_name = "S", default_value_t = sled_study::uncertainty::DEFAULT_SEED)]
+    pub corridor_seed: u64,
+}
+
+/// `--corridor N`: 0 (none) or 2 to 100000 samples.
+fn corridor_samples(text: &str) -> std::result::Result<usize, String> {
+    let n: usize = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number of samples"))?;
+    if n == 1 || n > 100_000 {
+        return Err(format!(
+            "{n} samples: a corridor needs 2 to 100000 (0 for none)"
+        ));
+    }
+    Ok(n)
 }
 
 impl ShotOptions {
@@ -131,6 +153,10 @@ pub fn run_options(
         abort_flag: abort,
         reset_faults: o.reset_faults,
         overrun_abort_streak: o.overrun_abort.unwrap_or(overrun_default),
+        corridor: (o.corridor > 0).then_some(sled_host::corridor::CorridorOptions {
+            samples: o.corridor,
+            seed: o.corridor_seed,
+        }),
         software: crate::cmd::version::software(),
         ..RunOptions::default()
     })
@@ -204,6 +230,14 @@ impl Terminal {
 impl Observer for Terminal {
     fn plan(&mut self, plan: &Plan) {
         self.out(&plan.describe());
+    }
+
+    fn corridor(&mut self, plan: &Plan, c: &sled_host::corridor::Corridor) {
+        let text = c.describe(plan);
+        match &self.live {
+            Some(pb) => pb.println(text.trim_end()),
+            None => self.out(&text),
+        }
     }
 
     fn confirm(&mut self, plan: &Plan) -> bool {

@@ -26,6 +26,13 @@ impl Shot<'_> {
             failures,
         } = self.engines.stop();
         self.notes.extend(failures);
+        // The corridor is waited for only now, after the shot: it never
+        // held up arming.
+        self.take_corridor(true, obs);
+        let corridor = match &self.corridor {
+            CorridorSlot::Done(c) => c.as_ref(),
+            _ => None,
+        };
 
         let (outcome, safe_confirmation) = match (&end, self.sup.machine().state()) {
             (_, State::Aborted {
@@ -78,7 +85,7 @@ impl Shot<'_> {
             v.mark_invalid(why);
         }
         obs.post_step(2, "peaks: measured, lockstep, predicted");
-        let peaks = channel_peaks(self.plan, &rx_sum, &sim_sum, fired);
+        let peaks = channel_peaks(self.plan, &rx_sum, &sim_sum, fired, corridor);
         let simulated: Vec<SimPeaks> = self
             .plan
             .prediction
@@ -127,6 +134,7 @@ impl Shot<'_> {
                 .seen
                 .then_some(rx_sum.sled_position_peak.value),
             simulated,
+            corridor: corridor.map(Corridor::meta),
             acceptance,
             realtime: grant_text,
             loop_timing: ctl_report.as_ref().map(|r| r.timing),

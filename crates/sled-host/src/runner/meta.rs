@@ -386,6 +386,7 @@ pub(super) fn channel_peaks(
     rx: &RxSummary,
     sim: &LockstepSummary,
     fired: bool,
+    corridor: Option<&Corridor>,
 ) -> Vec<ChannelPeaks> {
     let design_unit = |name: &str| {
         design_signals()
@@ -418,6 +419,8 @@ pub(super) fn channel_peaks(
                     .map(|p| conv(p.value, n))
             });
             let m = rx.channel_peaks.get(i).copied().filter(|p| p.seen && fired);
+            let band = corridor.and_then(|k| k.channel_band(plan, &c.config.name));
+            let inside_band = band.zip(m).map(|(b, m)| b.contains(m.value));
             ChannelPeaks {
                 channel: c.config.name.clone(),
                 unit: c.config.unit.clone(),
@@ -426,6 +429,8 @@ pub(super) fn channel_peaks(
                 measured_time_s: m.map(|p| p.time_s),
                 lockstep: lock.filter(|_| fired),
                 prediction: pred,
+                band,
+                inside_band,
             }
         })
         .collect()

@@ -67,6 +67,7 @@ use sled_worker::{Worker, WorkerError};
 
 use crate::acceptance::{self, Verdict};
 use crate::channels::ChannelMap;
+use crate::corridor::{ChannelBand, Corridor, CorridorOptions, CorridorTask};
 use crate::cosim::{self, CoSim, HostWorld};
 use crate::ctl::{
     self, Controller, CtlConfig, CtlIo, CtlLoop, CtlRecord, CtlReport, SpawnOptions, TickGrid,
@@ -111,13 +112,59 @@ fn run_shot_on(
     world: Option<&mut CoSim>,
     obs: &mut dyn Observer,
 ) -> Result<ShotResult> {
+    // The corridor starts first, so it computes while the operator reads
+    // the plan and while the rig is connected and checked.
+    let task = opts
+        .corridor
+        .map(|c| CorridorTask::spawn(plan, c))
+        .transpose()?;
     obs.plan(plan);
-    if !opts.yes && !obs.confirm(plan) {
-        return Ok(ShotResult::declined());
+    // The operator sees the bands before confirming; a co-simulated shot
+    // takes them at its start, so its record does not depend on how fast
+    // the machine computed them.
+    let mut corridor = match task {
+        Some(t) if !opts.yes || world.is_some() => CorridorSlot::Ready {
+            result: t.wait(),
+            shown: false,
+        },
+        Some(t) => CorridorSlot::Pending(t),
+        None => CorridorSlot::Off,
+    };
+    if !opts.yes {
+        if let CorridorSlot::Ready { result, shown } = &mut corridor {
+            match result {
+                Ok(c) => obs.corridor(plan, c),
+                Err(e) => obs.note(Level::Warning, &corridor_failed(e)),
+            }
+            *shown = true;
+        }
+        if !obs.confirm(plan) {
+            return Ok(ShotResult::declined());
+        }
     }
-    let mut shot = Shot::start(plan, opts, world)?;
+    let mut shot = Shot::start(plan, opts, world, corridor)?;
     let end = shot.sequence(obs);
     shot.finish(end, obs)
+}
+
+/// The prediction corridor of a shot, as far as it has come.
+enum CorridorSlot {
+    /// None was asked for.
+    Off,
+    /// Being computed beside the shot.
+    Pending(CorridorTask),
+    /// Computed (or failed); `shown`: the operator has seen it already.
+    Ready {
+        result: Result<Corridor>,
+        shown: bool,
+    },
+    /// Recorded and said; kept for the post-shot verdicts.
+    Done(Option<Corridor>),
+}
+
+/// The warning of a corridor that could not be computed.
+fn corridor_failed(e: &HostError) -> String {
+    format!("no prediction corridor for this shot: {e}")
 }
 
 /// The supervisor's driver: the shot's I/O (its bus member, the engines'
@@ -148,6 +195,9 @@ struct Shot<'p> {
     last_live: u64,
     /// Warnings and errors said during the shot, for the summary.
     notes: Vec<String>,
+    /// The prediction corridor, and its time bands' group in the record.
+    corridor: CorridorSlot,
+    corridor_group: Option<(sled_record::SignalGroup, sled_record::SignalGroup)>,
 }
 
 /// How often [`Shot::command`] tries a full queue, 0.5 ms apart.
@@ -216,6 +266,7 @@ impl<'p> Shot<'p> {
         plan: &'p Plan,
         opts: &'p RunOptions,
         mut world: Option<&'p mut CoSim>,
+        corridor: CorridorSlot,
     ) -> Result<Shot<'p>> {
         let rig = &plan.req.rig;
         // A co-simulated shot is on the world's own bus, whatever the
@@ -305,6 +356,21 @@ impl<'p> Shot<'p> {
         let pred_group =
             rec.add_group(SignalKind::SimPrediction, shot::GROUP_SIM_DESIGN, &design)?;
         let lock_group = rec.add_group(SignalKind::SimLockstep, shot::GROUP_SIM_DESIGN, &design)?;
+        let corridor_group = match corridor {
+            CorridorSlot::Off => None,
+            _ => Some((
+                rec.add_group(
+                    SignalKind::SimPrediction,
+                    shot::GROUP_SIM_CORRIDOR_LOW,
+                    &Corridor::band_signals(shot::CORRIDOR_LOW),
+                )?,
+                rec.add_group(
+                    SignalKind::SimPrediction,
+                    shot::GROUP_SIM_CORRIDOR_HIGH,
+                    &Corridor::band_signals(shot::CORRIDOR_HIGH),
+                )?,
+            )),
+        };
         let mut plan_prod = rec.producer_with("plan", 1 << 14, Backpressure::Wait)?;
         let sup_prod = rec.producer_with("supervisor", 1 << 14, Backpressure::Wait)?;
         // The real-time threads never wait for the writer (a full queue is
@@ -467,6 +533,8 @@ impl<'p> Shot<'p> {
             t0_ns,
             last_live: 0,
             notes: Vec::new(),
+            corridor,
+            corridor_group,
         })
     }
 
@@ -488,8 +556,14 @@ impl<'p> Shot<'p> {
     /// warning or worse) into the summary.
     fn event(&mut self, at_ns: u64, level: Level, text: &str, obs: &mut dyn Observer) {
         tracing::debug!(?level, text, "shot event");
-        let _ = self.sup_prod.push_event(at_ns, level, "host", text);
         obs.note(level, text);
+        self.event_unsaid(at_ns, level, text);
+    }
+
+    /// An event the operator has already been shown (before confirming):
+    /// into the record and the summary only.
+    fn event_unsaid(&mut self, at_ns: u64, level: Level, text: &str) {
+        let _ = self.sup_prod.push_event(at_ns, level, "host", text);
         if level >= Level::Warning {
             self.notes.push(text.to_string());
         }
@@ -608,6 +682,70 @@ impl<'p> Shot<'p> {
             self.last_live = now;
             obs.live(&self.live_status(now));
         }
+        self.take_corridor(false, obs);
+    }
+
+    /// Takes the corridor once it is ready (`wait`: waits for it): records
+    /// it, shows it unless the operator saw it before confirming, and says
+    /// its warnings (or its failure) once.
+    fn take_corridor(&mut self, wait: bool, obs: &mut dyn Observer) {
+        let slot = std::mem::replace(&mut self.corridor, CorridorSlot::Done(None));
+        let (result, shown) = match slot {
+            CorridorSlot::Pending(t) if wait || t.is_finished() => (t.wait(), false),
+            CorridorSlot::Ready { result, shown } => (result, shown),
+            other => {
+                self.corridor = other;
+                return;
+            }
+        };
+        let now = self.now_ns();
+        let c = match result {
+            Ok(c) => c,
+            Err(e) => {
+                let text = corridor_failed(&e);
+                if shown {
+                    self.event_unsaid(now, Level::Warning, &text);
+                } else {
+                    self.event(now, Level::Warning, &text, obs);
+                }
+                return;
+            }
+        };
+        if !shown {
+            obs.corridor(self.plan, &c);
+        }
+        if let Some((low_group, high_group)) = self.corridor_group {
+            for (t_s, low, high) in c.band_rows() {
+                let at = (self.t0_ns as f64 + t_s * 1e9) as u64;
+                let _ = self.plan_prod.push_row(low_group, at, &low);
+                let _ = self.plan_prod.push_row(high_group, at, &high);
+            }
+        }
+        if let Some(rec) = &self.rec {
+            if let Err(e) = rec.add_metadata_from(shot::META_CORRIDOR, &c.meta()) {
+                self.say_error(
+                    &format!("could not record the prediction corridor: {e}"),
+                    obs,
+                );
+            }
+        }
+        let r = &c.result;
+        self.event_unsaid(
+            now,
+            Level::Info,
+            &format!(
+                "prediction corridor: {} samples (seed {}), {} failed",
+                r.samples, r.seed, r.failed
+            ),
+        );
+        for w in c.warnings(self.plan) {
+            if shown {
+                self.event_unsaid(now, Level::Warning, &w);
+            } else {
+                self.event(now, Level::Warning, &w, obs);
+            }
+        }
+        self.corridor = CorridorSlot::Done(Some(c));
     }
 
     /// Carries out one command of the supervisor. A failure of one the

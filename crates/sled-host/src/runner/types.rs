@@ -33,6 +33,9 @@ pub struct RunOptions {
     pub software: String,
     /// Consecutive control-loop overruns that abort a shot.
     pub overrun_abort_streak: u32,
+    /// The prediction corridor beside the shot ([`crate::corridor`]), or
+    /// none.
+    pub corridor: Option<CorridorOptions>,
 }
 
 impl Default for RunOptions {
@@ -52,6 +55,7 @@ impl Default for RunOptions {
             reset_faults: false,
             software: format!("sled-host {}", env!("CARGO_PKG_VERSION")),
             overrun_abort_streak: 5,
+            corridor: None,
         }
     }
 }
@@ -84,6 +88,9 @@ pub trait Observer {
     fn step(&mut self, _text: &str) {}
     /// Something the operator should see.
     fn note(&mut self, _level: Level, _text: &str) {}
+    /// The prediction corridor, once it is ready: before the confirmation
+    /// when the operator is asked, else while the shot runs.
+    fn corridor(&mut self, _plan: &Plan, _corridor: &Corridor) {}
     /// The pre-shot checks' results.
     fn preshot(&mut self, _results: &[ChannelZero]) {}
     /// 10 times a second while the record is open.
@@ -123,6 +130,10 @@ pub struct ChannelPeaks {
     /// In the channel's unit.
     pub lockstep: Option<f64>,
     pub prediction: Option<f64>,
+    /// The prediction's 90 % band, in the channel's unit (with a corridor).
+    pub band: Option<ChannelBand>,
+    /// Whether the measured peak lies inside it.
+    pub inside_band: Option<bool>,
 }
 
 /// A design variable's peaks (the simulator's units).
@@ -151,6 +162,8 @@ pub struct ShotResult {
     pub sled_peak_position_m: Option<f64>,
     /// Every design variable's peaks, lockstep and predicted.
     pub simulated: Vec<SimPeaks>,
+    /// The prediction corridor, when one was computed.
+    pub corridor: Option<sled_record::shot::CorridorMeta>,
     pub acceptance: Option<Verdict>,
     pub realtime: String,
     pub loop_timing: Option<LoopSummary>,
@@ -178,6 +191,7 @@ impl ShotResult {
             sled_peak_velocity_mps: None,
             sled_peak_position_m: None,
             simulated: Vec::new(),
+            corridor: None,
             acceptance: None,
             realtime: String::new(),
             loop_timing: None,

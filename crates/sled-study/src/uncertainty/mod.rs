@@ -25,7 +25,8 @@ use serde::Serialize;
 use serde::ser::SerializeMap;
 use sled_config::{Distribution, Reading, UncertainInput, UncertaintySpec};
 use sled_model::{
-    Batch, CushionAngle, FrictionSlip, Readings, RunOptions, Scenario, SeatParams, Trace,
+    Batch, CushionAngle, FrictionSlip, PulseInput, Readings, RunOptions, Scenario, SeatParams,
+    Trace,
 };
 
 pub use design::{SplitMix64, latin_hypercube};
@@ -476,13 +477,28 @@ pub fn run(
     opts: &Options,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Uncertainty> {
+    let pulse = ShapePulse::new(&setup.pulse.shape);
+    run_on(&setup.params, &setup.scenario, &pulse, spec, opts, progress)
+}
+
+/// [`run`] on any floor pulse: a shot's command pulse (`sled_host`'s
+/// prediction corridor) as well as a catalog pulse. The seat `params` and
+/// `scenario` are the nominal run's; `spec`'s inputs vary them.
+pub fn run_on<P: PulseInput + Sync>(
+    params: &SeatParams,
+    scenario: &Scenario,
+    pulse: &P,
+    spec: &UncertaintySpec,
+    opts: &Options,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Uncertainty> {
     if opts.samples < 2 {
         return Err(StudyError::Invalid(format!(
             "--uncertainty needs at least 2 samples, got {}",
             opts.samples
         )));
     }
-    check_spec(spec, &setup.params)?;
+    check_spec(spec, params)?;
     let inputs = &spec.inputs;
     let n = opts.samples;
     let design = latin_hypercube(n, inputs.len(), opts.seed);
@@ -495,19 +511,15 @@ pub fn run(
         .collect();
     // Member 0 is the nominal run; member i + 1 is sample i.
     let mut sets = Vec::with_capacity(n + 1);
-    sets.push((setup.params.clone(), Readings::default()));
+    sets.push((params.clone(), Readings::default()));
     for i in 0..n {
         let row: Vec<f64> = values.iter().map(|v| v[i]).collect();
-        sets.push(
-            apply(&setup.params, inputs, &row)
-                .with_context(|| format!("uncertainty sample {i}"))?,
-        );
+        sets.push(apply(params, inputs, &row).with_context(|| format!("uncertainty sample {i}"))?);
     }
-    let batch = Batch::with_readings(sets.iter().map(|(p, r)| (p, &setup.scenario, *r)));
-    let pulse = ShapePulse::new(&setup.pulse.shape);
+    let batch = Batch::with_readings(sets.iter().map(|(p, r)| (p, scenario, *r)));
     let total = batch.len();
     let results = batch.run(
-        |_| &pulse,
+        |_| pulse,
         |_| Ok(opts.run),
         |_, tr| reduce(tr),
         |_, done, _| progress(done, total),
