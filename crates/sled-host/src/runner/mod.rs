@@ -721,13 +721,15 @@ impl<'p> Shot<'p> {
                 let _ = self.plan_prod.push_row(high_group, at, &high);
             }
         }
-        if let Some(rec) = &self.rec {
-            if let Err(e) = rec.add_metadata_from(shot::META_CORRIDOR, &c.meta()) {
-                self.say_error(
-                    &format!("could not record the prediction corridor: {e}"),
-                    obs,
-                );
-            }
+        let kept = match &self.rec {
+            Some(rec) => rec.add_metadata_from(shot::META_CORRIDOR, &c.meta()),
+            None => Ok(()),
+        };
+        if let Err(e) = kept {
+            self.say_error(
+                &format!("could not record the prediction corridor: {e}"),
+                obs,
+            );
         }
         let r = &c.result;
         self.event_unsaid(
