@@ -125,7 +125,44 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
         )),
         "the report does not say `{rule}`: pass"
     );
+    // The corridor in the report: its table with a verdict per banded
+    // channel, the band shaded behind Figures 10-13 and a tornado chart
+    // per headline peak.
+    assert!(
+        html.contains("id=\"prediction-corridor\""),
+        "no corridor section"
+    );
+    let section = &html[html.find("id=\"prediction-corridor\"").unwrap()..];
+    assert!(section.contains("<td>belt_load</td>"), "no belt_load row");
+    for fig in ["fig10", "fig12", "fig13"] {
+        let svg = std::fs::read_dir(&figures)
+            .unwrap()
+            .filter_map(Result::ok)
+            .find(|e| {
+                let n = e.file_name().to_string_lossy().into_owned();
+                n.starts_with(fig) && n.ends_with("svg")
+            })
+            .unwrap();
+        let text = std::fs::read_to_string(svg.path()).unwrap();
+        assert!(
+            text.contains("prediction corridor (90 % band)") && text.contains("<polygon"),
+            "{fig} has no shaded band"
+        );
+    }
     let rendered = sled_testkit::chromium_rendered(report);
+    for output in [
+        "belt_load",
+        "front_leg_vertical",
+        "rear_leg_vertical",
+        "pelvis_decel",
+    ] {
+        let id = format!("tornado_{output}");
+        let r = rendered
+            .iter()
+            .find(|r| r.tag == "svg" && r.id.starts_with(&id))
+            .unwrap_or_else(|| panic!("{id} not rendered: {rendered:?}"));
+        assert!(r.width > 300.0 && r.height > 150.0 && r.loaded, "{r:?}");
+    }
     for fig in ["fig09", "fig10", "fig11", "fig12", "fig13"] {
         let r = rendered
             .iter()

@@ -239,6 +239,23 @@ pub(crate) fn figures(
         );
     }
 
+    // What drives each headline peak of the prediction: a tornado chart.
+    if let Some(meta) = &report.corridor {
+        for (output, title) in TORNADO_PEAKS {
+            if let Some(chart) = tornado(meta, output, title, &frame) {
+                push(
+                    &mut out,
+                    &format!("tornado_{output}"),
+                    chart,
+                    &format!(
+                        "{title}: what drives the predicted peak — Spearman's rank correlation of each uncertain reading with the peak over the corridor's {} samples (seed {}); red raises it, blue lowers it.",
+                        meta.samples, meta.seed
+                    ),
+                );
+            }
+        }
+    }
+
     // Every other measured channel.
     for ch in &report.channels {
         if drawn.contains(&ch.name) {
@@ -348,6 +365,59 @@ pub(crate) fn figures(
     out
 }
 
+/// The peaks that get a tornado chart: Figures 10–13's and the pelvis's.
+const TORNADO_PEAKS: [(&str, &str); 5] = [
+    ("front_leg_vertical", "Front-leg vertical load"),
+    ("horizontal_seat", "Horizontal seat load"),
+    ("rear_leg_vertical", "Rear-leg vertical load"),
+    ("belt_load", "Seat-belt load"),
+    ("pelvis_decel", "Pelvis deceleration"),
+];
+
+/// A tornado chart of one predicted peak's drivers, most influential at the
+/// top; `None` when no input moves it (a band of no width).
+fn tornado(
+    meta: &layout::CorridorMeta,
+    output: &str,
+    title: &str,
+    frame: &Frame<'_>,
+) -> Option<LineChart> {
+    let peak = meta.design_peak(output)?;
+    let drivers: Vec<&layout::CorridorDriver> =
+        peak.drivers.iter().filter(|d| d.index != 0.0).collect();
+    if drivers.is_empty() {
+        return None;
+    }
+    let n = drivers.len();
+    // Tick k from the bottom names the (n - k)th most influential input.
+    let names: Vec<String> = (0..n).map(|k| drivers[n - 1 - k].code.clone()).collect();
+    let mut chart = LineChart::new(
+        format!(
+            "Tornado: predicted {} peak — {}, pulse {}",
+            title.to_lowercase(),
+            frame.test_id,
+            frame.pulse
+        ),
+        "Spearman rank correlation with the peak (−1 to 1)",
+        "uncertain reading",
+    )
+    .with_x_range(-1.0, 1.0)
+    .with_y_range(-0.6, n as f64 - 0.4)
+    .with_y_names(names);
+    let (raise, lower): (Vec<_>, Vec<_>) = drivers
+        .iter()
+        .enumerate()
+        .map(|(r, d)| (d.index, (n - 1 - r) as f64))
+        .partition(|(x, _)| *x > 0.0);
+    if !raise.is_empty() {
+        chart = chart.with_series(Series::bars("raises the peak", raise).color(RERUN));
+    }
+    if !lower.is_empty() {
+        chart = chart.with_series(Series::bars("lowers the peak", lower).color(PREDICTION));
+    }
+    Some(chart)
+}
+
 fn channel_chart(
     frame: &Frame<'_>,
     title: &str,
@@ -363,6 +433,18 @@ fn channel_chart(
         format!("{name} ({unit})")
     };
     let mut chart = frame.chart(title, &y);
+    // The corridor first, so the curves are drawn over it.
+    if let Some((lo, hi)) = curves.corridor.get(name) {
+        chart = frame.add(
+            chart,
+            Series::area(
+                "prediction corridor (90 % band)",
+                &points(lo, frame.from_ms, frame.to_ms),
+                &points(hi, frame.from_ms, frame.to_ms),
+            )
+            .color(PREDICTION),
+        );
+    }
     if let Some(m) = curves.measured.get(name) {
         let label = if sign < 0.0 {
             format!("measured, sign reversed ({})", cfc_text(m))

@@ -168,6 +168,7 @@ pub fn page(report: &Report, figures: &[(String, String, String, String, String)
     ending(&mut h, report);
     acceptance(&mut h, report);
     comparisons(&mut h, report);
+    corridor(&mut h, report);
     limits(&mut h, report);
     hic(&mut h, report);
     head_impact(&mut h, report);
@@ -532,6 +533,59 @@ fn comparisons(h: &mut String, r: &Report) {
         }
         h.push_str("</table>\n");
     }
+}
+
+/// The prediction corridor: each banded channel's measured peak against its
+/// 90 % band, and the readings that were varied.
+fn corridor(h: &mut String, r: &Report) {
+    let Some(c) = &r.corridor else {
+        return;
+    };
+    h.push_str("<h2 id=\"prediction-corridor\">Prediction corridor (90 % bands)</h2>\n");
+    let _ = writeln!(
+        h,
+        "<p class=\"note\">Before the shot the host ran the simulator {} times (Latin hypercube, seed {}{}) on the {} pulse, each run with its own draw of the model's uncertain readings (below). A band is the 5th to 95th percentile of the predicted peak, read as the channel reads the prediction (the value at rest removed for a zeroed channel); the figures shade the same band over time. A measured peak outside its band is worth a look: the seat, the dummy or the rig did something the model's uncertainty does not cover.</p>",
+        c.samples,
+        c.seed,
+        if c.failed > 0 {
+            format!(", {} failed and left out", c.failed)
+        } else {
+            String::new()
+        },
+        escape(&c.pulse)
+    );
+    h.push_str("<table><tr><th>channel</th><th>measured peak</th><th>predicted peak</th><th>p05</th><th>p50</th><th>p95</th><th>verdict</th></tr>\n");
+    for ch in &r.channels {
+        let Some(b) = ch.band else { continue };
+        let predicted = ch.prediction.as_ref().map(|p| p.simulated_peak.value);
+        let verdict = match b.inside {
+            Some(true) => "<span class=\"pass\">inside</span>".to_string(),
+            Some(false) if b.p05 == b.p95 => "<span class=\"fail\">outside</span> (the band has no width: no uncertain reading moves this peak)".to_string(),
+            Some(false) => "<span class=\"fail\">outside</span>".to_string(),
+            None => "— (no measured peak)".to_string(),
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{verdict}</td></tr>",
+            escape(&ch.name),
+            peak(&ch.peak, &ch.unit),
+            predicted.map_or("—".into(), |v| q(v, &ch.unit)),
+            q(b.p05, &ch.unit),
+            q(b.p50, &ch.unit),
+            q(b.p95, &ch.unit),
+        );
+    }
+    h.push_str("</table>\n<h3>The uncertain readings varied</h3>\n<table><tr><th>reading</th><th>distribution</th><th>why it is uncertain</th></tr>\n");
+    for i in &c.inputs {
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",
+            escape(&i.code),
+            escape(&i.distribution),
+            escape(&i.reason)
+        );
+    }
+    h.push_str("</table>\n");
 }
 
 fn limits(h: &mut String, r: &Report) {

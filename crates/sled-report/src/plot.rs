@@ -104,6 +104,13 @@ pub enum LineStyle {
     /// measured curve was filled by interpolation: each point is a span
     /// `(from_x, to_x)`, not an (x, y) point, and takes no part in the y range.
     Band,
+    /// A shaded area between two curves (a prediction corridor): the points
+    /// are the closed outline, the upper curve forward then the lower one
+    /// back ([`Series::area`]).
+    Area,
+    /// Horizontal bars from x = 0 (a tornado chart): each point `(x, y)` is
+    /// a bar to `x` centred on `y`, 0.6 high.
+    Bars,
 }
 
 /// An RGB colour.
@@ -168,6 +175,29 @@ impl Series {
         }
     }
 
+    /// The area between `lower` and `upper` (same x values, in order),
+    /// drawn translucent: a band behind the lines drawn after it.
+    pub fn area(name: impl Into<String>, lower: &[(f64, f64)], upper: &[(f64, f64)]) -> Self {
+        let mut points = upper.to_vec();
+        points.extend(lower.iter().rev().copied());
+        Series {
+            name: name.into(),
+            points,
+            style: LineStyle::Area,
+            color: None,
+        }
+    }
+
+    /// Horizontal bars `(length, y)` from x = 0 (see [`LineStyle::Bars`]).
+    pub fn bars(name: impl Into<String>, bars: Vec<(f64, f64)>) -> Self {
+        Series {
+            name: name.into(),
+            points: bars,
+            style: LineStyle::Bars,
+            color: None,
+        }
+    }
+
     /// The same series in `color`.
     pub fn color(mut self, color: Rgb) -> Self {
         self.color = Some(color);
@@ -194,6 +224,9 @@ pub struct LineChart {
     pub width_px: u32,
     /// Image height, px.
     pub height_px: u32,
+    /// Names for whole-number y ticks (a tornado chart's inputs): tick `k`
+    /// is labelled `y_names[k]` when it exists, else by its number.
+    pub y_names: Vec<String>,
 }
 
 /// (x range, y range) of a chart.
@@ -240,7 +273,14 @@ impl LineChart {
             y_range: None,
             width_px: 1000,
             height_px: 600,
+            y_names: Vec::new(),
         }
+    }
+
+    /// Labels whole-number y ticks with these names (see [`LineChart::y_names`]).
+    pub fn with_y_names(mut self, names: Vec<String>) -> Self {
+        self.y_names = names;
+        self
     }
 
     /// Adds a series.
@@ -332,7 +372,19 @@ impl LineChart {
             }
         }
         let lines = || self.series.iter().filter(|s| s.style != LineStyle::Band);
-        let points = || lines().flat_map(|s| s.points.iter().copied());
+        // A bar spans from x = 0 and 0.3 either side of its y.
+        let points = || {
+            lines().flat_map(|s| {
+                let bars = s.style == LineStyle::Bars;
+                s.points.iter().flat_map(move |&(x, y)| {
+                    if bars {
+                        vec![(0.0, y - 0.5), (x, y + 0.5)]
+                    } else {
+                        vec![(x, y)]
+                    }
+                })
+            })
+        };
         if points().next().is_none() {
             return Err(PlotError::NoData(self.title.clone()));
         }
@@ -366,18 +418,21 @@ impl LineChart {
             .caption(&self.title, (FONT_FAMILY, 24))
             .margin(16)
             .x_label_area_size(48)
-            .y_label_area_size(72)
+            .y_label_area_size(self.y_label_area_px())
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(draw_error)?;
-        chart
-            .configure_mesh()
-            .x_desc(&self.x_label)
+        let mut mesh = chart.configure_mesh();
+        if !self.y_names.is_empty() {
+            // One tick per name (plotters picks whole steps for this count).
+            mesh.y_labels(self.y_names.len() + 1);
+        }
+        mesh.x_desc(&self.x_label)
             .y_desc(&self.y_label)
             .label_style((FONT_FAMILY, 14))
             .axis_desc_style((FONT_FAMILY, 16))
             .light_line_style(RGBColor(235, 235, 235))
             .x_label_formatter(&|v| tick_label(*v))
-            .y_label_formatter(&|v| tick_label(*v))
+            .y_label_formatter(&|v| self.y_tick(*v))
             .draw()
             .map_err(draw_error)?;
         let mut next_color = PALETTE.iter().cycle();
@@ -401,11 +456,34 @@ impl LineChart {
                     .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 21, y + 5)], fill));
                 continue;
             }
+            if s.style == LineStyle::Area {
+                let fill = RGBColor(r, g, b).mix(0.2).filled();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        points.collect::<Vec<_>>(),
+                        fill,
+                    )))
+                    .map_err(draw_error)?
+                    .label(&s.name)
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 21, y + 5)], fill));
+                continue;
+            }
+            if s.style == LineStyle::Bars {
+                let fill = RGBColor(r, g, b).filled();
+                chart
+                    .draw_series(
+                        points.map(|(v, y)| Rectangle::new([(0.0, y - 0.3), (v, y + 0.3)], fill)),
+                    )
+                    .map_err(draw_error)?
+                    .label(&s.name)
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 21, y + 5)], fill));
+                continue;
+            }
             let annotation = match s.style {
                 LineStyle::Solid => chart
                     .draw_series(LineSeries::new(points, style))
                     .map_err(draw_error)?,
-                LineStyle::Dashed | LineStyle::Band => chart
+                LineStyle::Dashed | LineStyle::Band | LineStyle::Area | LineStyle::Bars => chart
                     .draw_series(DashedLineSeries::new(points, 8, 5, style))
                     .map_err(draw_error)?,
             };
@@ -427,11 +505,36 @@ impl LineChart {
             .label_font((FONT_FAMILY, 14))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
+            // A tornado's longest bar is at the top; its shortest at the bottom.
+            .position(if self.series.iter().any(|s| s.style == LineStyle::Bars) {
+                SeriesLabelPosition::LowerRight
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .draw()
             .map_err(draw_error)?;
         root.present().map_err(draw_error)?;
         Ok(())
+    }
+}
+
+impl LineChart {
+    /// Room for the y tick labels: wide enough for the longest name.
+    fn y_label_area_px(&self) -> u32 {
+        let longest = self.y_names.iter().map(|n| n.chars().count()).max();
+        longest.map_or(72, |n| (n as u32 * 9 + 48).max(72))
+    }
+
+    /// A y tick's text: its name for a whole number with one, else the number.
+    fn y_tick(&self, v: f64) -> String {
+        let k = v.round();
+        if !self.y_names.is_empty() {
+            if (v - k).abs() > 1e-9 || k < 0.0 {
+                return String::new();
+            }
+            return self.y_names.get(k as usize).cloned().unwrap_or_default();
+        }
+        tick_label(v)
     }
 }
 
@@ -523,6 +626,40 @@ mod tests {
         }
         // The dashed series is drawn as many short segments, the solid one as one polyline.
         assert!(svg.matches("<polyline").count() >= 2);
+    }
+
+    #[test]
+    fn an_area_is_one_polygon_between_its_curves_and_widens_the_y_range() {
+        let lower: Vec<(f64, f64)> = (0..=10).map(|i| (i as f64 * 20.0, -5000.0)).collect();
+        let upper: Vec<(f64, f64)> = (0..=10).map(|i| (i as f64 * 20.0, 5000.0)).collect();
+        let area = Series::area("90 % band", &lower, &upper);
+        assert_eq!(area.points.len(), 22);
+        assert_eq!(area.points[10], (200.0, 5000.0));
+        assert_eq!(area.points[11], (200.0, -5000.0));
+        let chart = chart().with_series(area);
+        let (_, (y0, y1)) = chart.ranges().unwrap();
+        assert!(y0 < -5000.0 && y1 > 5000.0, "{y0} {y1}");
+        let svg = chart.render_svg().unwrap();
+        assert!(svg.contains("90 % band"));
+        assert_eq!(svg.matches("<polygon").count(), 1, "one area");
+    }
+
+    #[test]
+    fn bars_run_from_zero_and_name_their_ticks() {
+        let chart = LineChart::new("Tornado", "rank correlation", "reading")
+            .with_x_range(-1.0, 1.0)
+            .with_y_range(-0.6, 2.6)
+            .with_y_names(vec!["FOOTC".into(), "EL7".into(), "ELB".into()])
+            .with_series(Series::bars("raises", vec![(0.4, 1.0)]))
+            .with_series(Series::bars("lowers", vec![(-0.64, 2.0), (-0.1, 0.0)]));
+        let svg = chart.render_svg().unwrap();
+        for name in ["FOOTC", "EL7", "ELB", "raises", "lowers"] {
+            assert!(svg.contains(name), "missing {name}");
+        }
+        assert_eq!(chart.y_tick(1.0), "EL7");
+        assert_eq!(chart.y_tick(0.5), "");
+        // Three bars and two legend samples, besides the background.
+        assert!(svg.matches("<rect").count() >= 5);
     }
 
     #[test]

@@ -226,6 +226,9 @@ pub struct Shot {
     /// The samples the host counted missing, per stream and channel (`sledctl.gaps`), with the
     /// rig's limits; `None` in a record written before they were counted.
     pub gaps: Option<GapsMeta>,
+    /// The prediction corridor (`sledctl.corridor`), in a record of a shot
+    /// that computed one.
+    pub corridor: Option<sled_record::shot::CorridorMeta>,
     /// Metadata records shown as tables, by name (`sledctl.preshot`, `sledctl.realtime`, ...).
     pub metadata: BTreeMap<String, MetaTable>,
     /// Raw CAN frames in the record, per bus.
@@ -343,6 +346,16 @@ impl Shot {
                 None
             }
         };
+        let corridor = match rec.metadata_as(layout::META_CORRIDOR) {
+            Ok(c) => c,
+            Err(e) => {
+                notes.push(format!(
+                    "metadata {} is not in the layout's form ({e}): no prediction corridor",
+                    layout::META_CORRIDOR
+                ));
+                None
+            }
+        };
         let mut metadata = BTreeMap::new();
         for name in [
             layout::META_PRESHOT,
@@ -380,6 +393,7 @@ impl Shot {
             rig,
             scenario,
             gaps,
+            corridor,
             metadata,
             can_frames,
             notes,

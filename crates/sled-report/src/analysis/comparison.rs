@@ -10,15 +10,14 @@ use crate::shot::Channel;
 use crate::signal::prepare;
 
 /// One measured channel against one simulated output.
-pub(super) fn compare(
+/// How a simulated value reads on a measured channel: `value · factor −
+/// rest`, with the unit's factor and, for a channel zeroed before the shot
+/// (it measures the change from rest), the simulation's value at rest
+/// (its first finite sample) in the channel's unit.
+pub(super) fn channel_scale(
     measured: &Channel,
-    m: &Aligned,
     sim: &Channel,
-    sim_zero_s: f64,
-    eval_end_s: f64,
-    run: &str,
-    options: &ReportOptions,
-) -> std::result::Result<(ComparisonInfo, Aligned), String> {
+) -> std::result::Result<(f64, f64), String> {
     let factor = sled_units::convert_value(1.0, &sim.unit, &measured.unit).map_err(|e| {
         format!(
             "{} [{}] cannot be compared with [{}]: {e}",
@@ -35,6 +34,20 @@ pub(super) fn compare(
     } else {
         0.0
     };
+    Ok((factor, rest))
+}
+
+/// A simulated curve as the measured channel `m` reads it
+/// ([`channel_scale`]), filtered with the channel's CFC, on `sim_zero_s`.
+pub(super) fn as_measured(
+    measured: &Channel,
+    m: &Aligned,
+    sim: &Channel,
+    sim_zero_s: f64,
+    run: &str,
+    options: &ReportOptions,
+) -> std::result::Result<Aligned, String> {
+    let (factor, rest) = channel_scale(measured, sim)?;
     let converted: Vec<f64> = sim.values.iter().map(|v| v * factor - rest).collect();
     if converted.iter().all(|v| !v.is_finite() || *v == 0.0) {
         return Err(format!(
@@ -50,10 +63,23 @@ pub(super) fn compare(
         &options.filter,
     )
     .ok_or_else(|| format!("the {run}'s {} has fewer than 3 samples", sim.name))?;
-    let s = Aligned {
+    Ok(Aligned {
         prepared,
         zero_s: sim_zero_s,
-    };
+    })
+}
+
+pub(super) fn compare(
+    measured: &Channel,
+    m: &Aligned,
+    sim: &Channel,
+    sim_zero_s: f64,
+    eval_end_s: f64,
+    run: &str,
+    options: &ReportOptions,
+) -> std::result::Result<(ComparisonInfo, Aligned), String> {
+    let (_, rest) = channel_scale(measured, sim)?;
+    let s = as_measured(measured, m, sim, sim_zero_s, run, options)?;
     let (Some(mc), Some(sc)) = (m.curve(), s.curve()) else {
         return Err("a curve is not finite".into());
     };

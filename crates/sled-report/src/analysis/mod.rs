@@ -51,7 +51,7 @@ use sled_record::{Ending, SignalKind};
 use crate::error::Result;
 use crate::shot::{Channel, Shot};
 use crate::signal::{Prepared, prepare};
-use comparison::compare;
+use comparison::{as_measured, channel_scale, compare};
 use cushion::head_impact;
 use injury::{head_injury, limits};
 
@@ -130,6 +130,9 @@ pub(crate) struct Curves {
     pub(crate) compared: BTreeMap<(String, String), Aligned>,
     /// The head resultant, if computed.
     pub(crate) head_resultant: Option<Aligned>,
+    /// The prediction corridor's 5th and 95th percentile curves as a
+    /// measured channel reads them, by channel.
+    pub(crate) corridor: BTreeMap<String, (Aligned, Aligned)>,
 }
 
 /// The simulations a report compares with: name and channels.
@@ -441,6 +444,7 @@ pub(crate) fn analyze_with(
             peak,
             prediction: None,
             lockstep: None,
+            band: None,
             notes: Vec::new(),
         };
         if let Some(output) = c.sim() {
@@ -466,6 +470,38 @@ pub(crate) fn analyze_with(
                     }
                     Err(why) => ch_notes.push(format!("{} against the {run}: {why}", c.name)),
                 }
+            }
+        }
+        if let (Some(meta), Some(output)) = (&shot.corridor, c.sim()) {
+            let pred = sims.channel("prediction", output);
+            if let (Some(pk), Some(pred)) = (meta.design_peak(output), pred) {
+                match channel_scale(c, pred) {
+                    Ok((factor, rest)) => {
+                        let (a, b) = (pk.p05 * factor - rest, pk.p95 * factor - rest);
+                        let (lo, hi) = (a.min(b), a.max(b));
+                        report.band = Some(BandInfo {
+                            p05: lo,
+                            p50: pk.p50 * factor - rest,
+                            p95: hi,
+                            inside: report.peak.map(|p| lo <= p.value && p.value <= hi),
+                        });
+                    }
+                    Err(why) => ch_notes.push(format!("{}: no corridor band: {why}", c.name)),
+                }
+            }
+            // The band's curves, read as the channel reads the prediction;
+            // a band that is zero throughout (no harness) is not drawn.
+            let band_curve = |suffix: &str| {
+                sims.channel("prediction", &format!("{output}{suffix}"))
+                    .and_then(|b| {
+                        as_measured(c, &aligned, b, t0_prediction, "corridor", options).ok()
+                    })
+            };
+            if let (Some(lo), Some(hi)) = (
+                band_curve(layout::CORRIDOR_LOW),
+                band_curve(layout::CORRIDOR_HIGH),
+            ) {
+                curves.corridor.insert(c.name.clone(), (lo, hi));
             }
         }
         report.notes = ch_notes;
@@ -550,6 +586,7 @@ pub(crate) fn analyze_with(
         unlimited_loads,
         head_impact,
         zero_offsets,
+        corridor: shot.corridor.clone(),
         metadata: shot.metadata.clone(),
         notes,
         figures: Vec::new(),

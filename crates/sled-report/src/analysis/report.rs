@@ -80,7 +80,20 @@ pub struct ChannelReport {
     pub peak_of_full_scale_pct: Option<f64>,
     pub prediction: Option<ComparisonInfo>,
     pub lockstep: Option<ComparisonInfo>,
+    /// The prediction corridor's 90 % band of this channel's peak, as the
+    /// channel reads it, with the verdict on the measured peak.
+    pub band: Option<BandInfo>,
     pub notes: Vec<String>,
+}
+
+/// A channel's 90 % band (the prediction corridor), in the channel's unit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BandInfo {
+    pub p05: f64,
+    pub p50: f64,
+    pub p95: f64,
+    /// Whether the measured peak lies in [p05, p95].
+    pub inside: Option<bool>,
 }
 
 /// One design variable of the simulation, peaks of both runs.
@@ -262,6 +275,8 @@ pub struct Report {
     pub unlimited_loads: Vec<UnlimitedLoad>,
     pub head_impact: Option<HeadImpactReport>,
     pub zero_offsets: Vec<ZeroOffset>,
+    /// The prediction corridor the host recorded (`sledctl.corridor`).
+    pub corridor: Option<sled_record::shot::CorridorMeta>,
     pub metadata: BTreeMap<String, MetaTable>,
     pub notes: Vec<String>,
     #[serde(skip)]
