@@ -32,7 +32,7 @@ use std::path::Path;
 use sled_config::mock::{FaultSpec, MockSection, OutputSource, SensorSection};
 use sled_config::protocol::DaqLayout;
 use sled_config::{ChannelSource, NodeKind, RigConfig, SeatPreset, TestConfig};
-use sled_model::{Harness, Scenario, SeatParams};
+use sled_model::{Harness, Readings, Scenario, SeatParams};
 use sled_units::Dimension;
 use sled_units::constants::{INCH_M, STANDARD_GRAVITY_MPS2 as G};
 
@@ -114,6 +114,8 @@ pub struct SeatSetup {
     pub params: SeatParams,
     pub scenario: Scenario,
     pub perturbed: Vec<Perturbed>,
+    /// The model's readings of Eqs. 21–22 (drawn with an uncertain seat).
+    pub readings: Readings,
     /// Feed the brake's deceleration to the model too (default false: the
     /// report's model has no rebound; with the 8 g brake fed to it the
     /// head acceleration of the standard shot reaches 456 G, 106 G without).
@@ -408,11 +410,16 @@ fn seat_setup(
     } else {
         preset.values.clone()
     };
-    // In code order, whether from the file or the defaults.
-    let perturb: BTreeMap<&'static str, f64> = if sec.perturb.is_empty() {
-        DEFAULT_PERTURB.into_iter().collect()
-    } else {
+    // In code order, whether from the file or the defaults; a seat drawn
+    // from the corridor's distributions has no default perturbation, so its
+    // spread is exactly the one the corridor assumes.
+    let uncertain = sec.uncertain.unwrap_or(false);
+    let perturb: BTreeMap<&'static str, f64> = if !sec.perturb.is_empty() {
         sec.perturb.clone()
+    } else if uncertain {
+        BTreeMap::new()
+    } else {
+        DEFAULT_PERTURB.into_iter().collect()
     };
     let mut perturbed = Vec::new();
     for (code, h) in perturb {
@@ -428,13 +435,40 @@ fn seat_setup(
         });
         *v = new;
     }
-    let params = SeatParams::from_codes(values.iter().map(|(k, v)| (*k, *v)))
+    let mut params = SeatParams::from_codes(values.iter().map(|(k, v)| (*k, *v)))
         .map_err(|e| Error::Config(format!("the mock rig's seat: {e}")))?;
+    let mut readings = Readings::default();
+    if uncertain {
+        // One draw per reading, each from its own labelled stream of the
+        // seed, so adding a reading does not change the others' draws.
+        let spec = sled_config::uncertainty::default_spec(&params, &scenario);
+        let drawn: Vec<f64> = spec
+            .inputs
+            .iter()
+            .map(|i| {
+                let mut rng = Rng::derive(seed, &format!("uncertain:{}", i.reading.name()));
+                sled_config::uncertainty::quantile(&i.distribution, rng.uniform())
+            })
+            .collect();
+        let (p, r) = sled_config::uncertainty::apply(&params, &spec.inputs, &drawn)
+            .map_err(|e| Error::Config(format!("the mock rig's uncertain seat: {e}")))?;
+        for (i, x) in spec.inputs.iter().zip(&drawn) {
+            let code = i.reading.name();
+            perturbed.push(Perturbed {
+                code,
+                preset_value: params.code(code).unwrap_or(0.0),
+                value: *x,
+            });
+        }
+        params = p;
+        readings = r;
+    }
     Ok(SeatSetup {
         preset: preset.name.clone(),
         params,
         scenario,
         perturbed,
+        readings,
         drive_braking: sec.drive_braking.unwrap_or(false),
     })
 }

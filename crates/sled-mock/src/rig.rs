@@ -121,7 +121,11 @@ impl Rig {
                 )
             })
             .collect();
-        let seat = SeatSim::new(cfg.seat.params.clone(), cfg.seat.scenario)?;
+        let seat = SeatSim::new(
+            cfg.seat.params.clone(),
+            cfg.seat.scenario,
+            cfg.seat.readings,
+        )?;
         let mut fault_at = Vec::new();
         for f in &cfg.faults {
             let w = match &f.target {

@@ -13,7 +13,8 @@
 //! hold their last values (the dummy has come to rest on the seat).
 
 use sled_model::{
-    DesignVariables, FloorInput, Method, Model, Sample, Scenario, SeatParams, Stream, StreamState,
+    DesignVariables, FloorInput, Method, Model, Readings, Sample, Scenario, SeatParams, Stream,
+    StreamState,
 };
 use sled_units::constants::STANDARD_GRAVITY_MPS2 as G;
 
@@ -62,8 +63,15 @@ pub struct SeatSim {
 }
 
 impl SeatSim {
-    pub fn new(params: SeatParams, scenario: Scenario) -> Result<SeatSim, Error> {
-        let model = Model::new(params, scenario).map_err(Error::Model)?;
+    pub fn new(
+        params: SeatParams,
+        scenario: Scenario,
+        readings: Readings,
+    ) -> Result<SeatSim, Error> {
+        let model = Model::new(params, scenario)
+            .map_err(Error::Model)?
+            .with_friction_slip(readings.friction_slip)
+            .with_cushion_angle(readings.cushion_angle);
         let stream = Stream::new(model, Method::predictor_corrector());
         // A step of zero length hands back the outputs of the state at rest.
         let mut st = stream.start(0.0, 0.0).map_err(Error::Model)?;

@@ -39,6 +39,12 @@ pub struct Args {
     /// Seed of the mock rig's random draws (noise, offsets, seat perturbation).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Let the mock rig's seat draw every uncertain reading of the
+    /// prediction corridor from its distribution (seeded by `--seed`)
+    /// instead of its default perturbation: over many seeds, the measured
+    /// peaks should fall inside their 90 % bands about 90 % of the time.
+    #[arg(long)]
+    pub mock_uncertain: bool,
     /// Fly the shot in real time (the mock rig and the host's 1 kHz loops
     /// on threads, on a private virtual bus) instead of virtual time.
     #[arg(long)]
@@ -55,8 +61,11 @@ struct MockThread {
 }
 
 /// The shipped mock rig with the standard test's seat, on `bus`.
-fn mock_config(bus: &str, seed: Option<u64>) -> Result<MockConfig> {
-    let rig = builtin::mock_rig().context("the shipped mock rig")?;
+fn mock_config(bus: &str, seed: Option<u64>, uncertain: bool) -> Result<MockConfig> {
+    let mut rig = builtin::mock_rig().context("the shipped mock rig")?;
+    if uncertain {
+        rig.mock.get_or_insert_default().seat.uncertain = Some(true);
+    }
     let test = builtin::standard_test().context("the shipped standard test")?;
     let preset = builtin::seat_preset("B").context("seat preset B")?;
     MockConfig::resolve(
@@ -84,8 +93,8 @@ fn mock_text(mock: &Rig, stats: &mock_runner::RunStats) -> String {
 }
 
 impl MockThread {
-    fn start(bus: &str, seed: Option<u64>) -> Result<MockThread> {
-        let cfg = mock_config(bus, seed)?;
+    fn start(bus: &str, seed: Option<u64>, uncertain: bool) -> Result<MockThread> {
+        let cfg = mock_config(bus, seed, uncertain)?;
         let transport = sled_can::open(bus, &OpenOptions::default())
             .with_context(|| format!("the mock rig joining {bus}"))?;
         let stop = Arc::new(AtomicBool::new(false));
@@ -166,7 +175,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let opts = shot::run_options(&args.shot, &out_dir, true, shot::OVERRUN_ABORT_DEMO)?;
     let mut term = Terminal::new(args.shot.json, Some(opts.abort_flag.clone()));
     let (result, mock_end) = if args.real_time {
-        let mut mock = MockThread::start(&bus, args.seed)?;
+        let mut mock = MockThread::start(&bus, args.seed, args.mock_uncertain)?;
         let result = sled_host::runner::run_shot(&plan, &opts, &mut term);
         (result, mock.stop())
     } else {
@@ -174,7 +183,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let member = world
             .join()
             .context("the mock rig joining the co-simulation")?;
-        let node = SimRig::new(mock_config(&bus, args.seed)?, member, world.clock().now())
+        let node = SimRig::new(mock_config(&bus, args.seed, args.mock_uncertain)?, member, world.clock().now())
             .context("starting the mock rig")?;
         world.add_node(Box::new(node));
         let result = sled_host::runner::run_shot_cosim(&plan, &opts, &mut world, &mut term);

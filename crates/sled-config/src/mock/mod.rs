@@ -26,6 +26,8 @@
 //! drive_braking = false     # feed the brake's deceleration to the model too
 //! [mock.seat.overrides]     # Table II codes, with units
 //! [mock.seat.perturb]       # Table II code = "±10 %": drawn once from the seed
+//! # uncertain = true        # in [mock.seat]: draw every uncertain reading of the
+//! #                         # prediction corridor from its distribution instead
 //!
 //! [mock.sensors]            # every DAQ input
 //! noise = "0.05 %"   offset = "1 %"   adc_bits = 16
@@ -127,6 +129,10 @@ pub struct SeatSection {
     pub perturb: BTreeMap<&'static str, f64>,
     /// Feed the sled's braking to the model as well.
     pub drive_braking: Option<bool>,
+    /// Draw the seat's uncertain readings (the prediction corridor's
+    /// shipped distributions, `crate::uncertainty::default_spec`) from the
+    /// seed, instead of the default perturbation.
+    pub uncertain: Option<bool>,
 }
 
 /// Sensor settings (`[mock.sensors]`, or one channel's in `[mock.channel.NAME]`).
@@ -456,6 +462,7 @@ fn parse_seat(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> SeatSection {
     );
     let harness = t.opt_bool(ctx, "harness").map(|h| h.value);
     let drive_braking = t.opt_bool(ctx, "drive_braking").map(|h| h.value);
+    let uncertain = t.opt_bool(ctx, "uncertain").map(|h| h.value);
     let harness_slack_m = q_in(
         &mut t,
         ctx,
@@ -528,6 +535,7 @@ fn parse_seat(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> SeatSection {
         overrides,
         perturb,
         drive_braking,
+        uncertain,
     }
 }
 

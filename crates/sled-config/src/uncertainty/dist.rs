@@ -8,7 +8,7 @@
 //! error < 1.2e-9). Both are plain arithmetic: the same u gives the same
 //! value on every machine.
 
-use sled_config::Distribution;
+use super::Distribution;
 
 /// The value of `d` at probability `u` ∈ (0, 1).
 pub fn quantile(d: &Distribution, u: f64) -> f64 {

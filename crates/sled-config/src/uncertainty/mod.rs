@@ -32,6 +32,12 @@
 //! the file reader calls it (and names file, line, field and problem), and
 //! so does anything that builds a distribution in code.
 
+mod dist;
+mod shipped;
+
+pub use dist::{normal_cdf, normal_quantile, quantile};
+pub use shipped::{apply, default_spec};
+
 use sled_model::table2;
 use sled_units::Expected;
 
