@@ -410,16 +410,17 @@ fn seat_setup(
     } else {
         preset.values.clone()
     };
-    // In code order, whether from the file or the defaults; a seat drawn
-    // from the corridor's distributions has no default perturbation, so its
-    // spread is exactly the one the corridor assumes.
+    // In code order, whether from the file or the defaults. A seat drawn
+    // from the corridor's distributions replaces the perturbation (the
+    // file's and the default), so its spread is exactly the one the
+    // corridor assumes.
     let uncertain = sec.uncertain.unwrap_or(false);
-    let perturb: BTreeMap<&'static str, f64> = if !sec.perturb.is_empty() {
-        sec.perturb.clone()
-    } else if uncertain {
+    let perturb: BTreeMap<&'static str, f64> = if uncertain {
         BTreeMap::new()
-    } else {
+    } else if sec.perturb.is_empty() {
         DEFAULT_PERTURB.into_iter().collect()
+    } else {
+        sec.perturb.clone()
     };
     let mut perturbed = Vec::new();
     for (code, h) in perturb {

@@ -183,8 +183,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let member = world
             .join()
             .context("the mock rig joining the co-simulation")?;
-        let node = SimRig::new(mock_config(&bus, args.seed, args.mock_uncertain)?, member, world.clock().now())
-            .context("starting the mock rig")?;
+        let node = SimRig::new(
+            mock_config(&bus, args.seed, args.mock_uncertain)?,
+            member,
+            world.clock().now(),
+        )
+        .context("starting the mock rig")?;
         world.add_node(Box::new(node));
         let result = sled_host::runner::run_shot_cosim(&plan, &opts, &mut world, &mut term);
         let end = match world

@@ -131,7 +131,7 @@ pub struct SeatSection {
     pub drive_braking: Option<bool>,
     /// Draw the seat's uncertain readings (the prediction corridor's
     /// shipped distributions, `crate::uncertainty::default_spec`) from the
-    /// seed, instead of the default perturbation.
+    /// seed, instead of any perturbation (`perturb` is then not applied).
     pub uncertain: Option<bool>,
 }
 

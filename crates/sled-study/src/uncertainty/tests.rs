@@ -1,6 +1,7 @@
 #![allow(clippy::unwrap_used)]
 use super::*;
 use crate::sim::{SimRequest, setup};
+use sled_config::Reading;
 
 fn standard() -> Setup {
     let catalog = sled_config::builtin::catalog().unwrap();
