@@ -137,15 +137,38 @@ pub fn uncertainty_text(u: &crate::uncertainty::Uncertainty) -> String {
     t
 }
 
-pub fn sim_charts(title: &str, series: &[DesignSample]) -> Vec<(&'static str, LineChart)> {
+/// One chart per design variable against time; with a corridor, its 90 %
+/// band (p05–p95 over the samples, on the corridor's time base) shaded
+/// behind the curve.
+pub fn sim_charts(
+    title: &str,
+    series: &[DesignSample],
+    corridor: Option<&crate::uncertainty::Uncertainty>,
+) -> Vec<(&'static str, LineChart)> {
     DesignVariables::TABLE
         .iter()
         .enumerate()
         .map(|(i, v)| {
             let pts: Vec<(f64, f64)> = series.iter().map(|d| (d.t_s, d.values[i])).collect();
-            let chart = LineChart::new(format!("{}, {title}", v.words), "time (s)", v.axis_label())
-                .with_series(Series::solid(v.words.to_string(), pts));
-            (v.name, chart)
+            let mut chart =
+                LineChart::new(format!("{}, {title}", v.words), "time (s)", v.axis_label());
+            if let Some(band) = corridor.and_then(|u| u.peaks.get(i).map(|p| (u, &p.time_band))) {
+                let (u, b) = band;
+                let at = |y: &[f64]| -> Vec<(f64, f64)> {
+                    u.t_s.iter().zip(y).map(|(t, y)| (*t, *y)).collect()
+                };
+                if !b.p05.is_empty() {
+                    chart = chart.with_series(Series::area(
+                        format!("90 % band ({} samples)", u.samples),
+                        &at(&b.p05),
+                        &at(&b.p95),
+                    ));
+                }
+            }
+            (
+                v.name,
+                chart.with_series(Series::solid(v.words.to_string(), pts)),
+            )
         })
         .collect()
 }
@@ -316,7 +339,7 @@ mod tests {
             .iter()
             .map(DesignSample::from_sample)
             .collect();
-        let charts = sim_charts(&s.pulse.id, &series);
+        let charts = sim_charts(&s.pulse.id, &series, None);
         let names: Vec<&str> = charts.iter().map(|(n, _)| *n).collect();
         let expected: Vec<&str> = DesignVariables::TABLE.iter().map(|v| v.name).collect();
         assert_eq!(names, expected);
@@ -327,5 +350,20 @@ mod tests {
                 .unwrap()
                 .contains("seat displacement, fig17:3")
         );
+        assert_eq!(charts[0].1.series.len(), 1);
+        // With a corridor, its band is shaded behind each curve.
+        let spec = crate::uncertainty::default_spec(&s.params, &s.scenario);
+        let u = crate::uncertainty::run(
+            &s,
+            &spec,
+            &crate::uncertainty::Options::new(6, 2),
+            &|_, _| {},
+        )
+        .unwrap();
+        let banded = sim_charts(&s.pulse.id, &series, Some(&u));
+        let belt = &banded[1].1;
+        assert_eq!(belt.series.len(), 2);
+        assert_eq!(belt.series[0].style, sled_report::plot::LineStyle::Area);
+        assert!(belt.render_svg().unwrap().contains("90 % band (6 samples)"));
     }
 }

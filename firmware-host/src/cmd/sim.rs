@@ -186,9 +186,15 @@ impl Args {
     }
 }
 
-fn write_plots(dir: &Path, fmt: ImageArg, title: &str, series: &[DesignSample]) -> Result<()> {
+fn write_plots(
+    dir: &Path,
+    fmt: ImageArg,
+    title: &str,
+    series: &[DesignSample],
+    corridor: Option<&uncertainty::Uncertainty>,
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    for (name, chart) in text::sim_charts(title, series) {
+    for (name, chart) in text::sim_charts(title, series, corridor) {
         let path = dir.join(format!("{name}.{}", fmt.ext()));
         chart
             .save(&path)
@@ -228,10 +234,6 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if let Some(path) = &args.csv {
         common::write_out(path, &series_csv(&series))?;
     }
-    if let Some(dir) = &args.plot {
-        let title = format!("{}, seat {}", s.pulse.id, s.preset.name);
-        write_plots(dir, args.format, &title, &series)?;
-    }
     let corridors = match args.uncertainty {
         Some(n) => {
             let mut mc =
@@ -239,10 +241,34 @@ pub fn run(args: Args) -> Result<ExitCode> {
             mc.run.method = args.method.method();
             mc.run.t_end_s = args.t_end;
             let spec = uncertainty::default_spec(&s.params, &s.scenario);
-            Some(uncertainty::run(&s, &spec, &mc, &|_, _| {})?)
+            // A bar on an interactive terminal; nothing in a pipe or a log.
+            let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+                let pb = indicatif::ProgressBar::new(n as u64 + 1);
+                pb.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "  corridor [{bar:30}] {pos}/{len} runs",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                pb
+            });
+            let progress = |done: usize, _total: usize| {
+                if let Some(pb) = &bar {
+                    pb.set_position(done as u64);
+                }
+            };
+            let u = uncertainty::run(&s, &spec, &mc, &progress);
+            if let Some(pb) = &bar {
+                pb.finish_and_clear();
+            }
+            Some(u?)
         }
         None => None,
     };
+    if let Some(dir) = &args.plot {
+        let title = format!("{}, seat {}", s.pulse.id, s.preset.name);
+        write_plots(dir, args.format, &title, &series, corridors.as_ref())?;
+    }
     let csv_to_stdout = args.csv.as_deref() == Some(Path::new("-"));
     if args.json {
         let out = SimOut::new(&s, args.names(), &trace, wall_s);
