@@ -373,7 +373,7 @@ impl WOp {
                 for i in 0..na {
                     r[i] = ga[i][0] * u[TS] + ga[i][1] * u[XS] + ga[i][2] * u[YS];
                 }
-                let z = solve_dense(ag, r, na)?;
+                let z = crate::kin::solve_pivoted(ag, r, na)?;
                 let mut gz = [0.0; N];
                 for i in 0..na {
                     gz[TS] += ga[i][0] * z[i];
@@ -410,7 +410,7 @@ impl WOp {
         let mut out = *x;
         // C⁻¹ + gh J P M⁻¹ Jᵀ is symmetric positive definite: the solve
         // cannot fail for finite inputs; if it did, leave x unchanged.
-        if let Some(lam) = solve_dense(s, rhs, m) {
+        if let Some(lam) = crate::kin::solve_pivoted(s, rhs, m) {
             for k in 0..m {
                 for (o, p) in out.iter_mut().zip(&self.pj[k]) {
                     *o -= gh * lam[k] * p;
@@ -423,38 +423,6 @@ impl WOp {
 
 fn dot(a: &[f64; N], b: &[f64; N]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// Gaussian elimination with partial pivoting on the leading m×m block.
-fn solve_dense(
-    mut a: [[f64; N_DAMPERS]; N_DAMPERS],
-    mut b: [f64; N_DAMPERS],
-    m: usize,
-) -> Option<[f64; N_DAMPERS]> {
-    for col in 0..m {
-        let piv = (col..m).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[piv][col].is_nan() || a[piv][col].abs() <= 1e-300 {
-            return None;
-        }
-        a.swap(col, piv);
-        b.swap(col, piv);
-        for row in col + 1..m {
-            let f = a[row][col] / a[col][col];
-            for k in col..m {
-                a[row][k] -= f * a[col][k];
-            }
-            b[row] -= f * b[col];
-        }
-    }
-    let mut x = [0.0; N_DAMPERS];
-    for row in (0..m).rev() {
-        let mut s = b[row];
-        for k in row + 1..m {
-            s -= a[row][k] * x[k];
-        }
-        x[row] = s / a[row][row];
-    }
-    Some(x)
 }
 
 /// The factor of M at the start of the step: the one kept with the last

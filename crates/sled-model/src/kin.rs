@@ -439,6 +439,46 @@ impl Chol {
     }
 }
 
+/// Solves the leading m×m block of `a x = b` by Gaussian elimination with
+/// partial pivoting (the last of the largest |a[i][col]| is the pivot); `None`
+/// for a singular or NaN pivot. The one small dense solver: the seat
+/// ratchet's 3×3 active sets and the integrator's implicit dampers.
+pub(crate) fn solve_pivoted<const M: usize>(
+    mut a: [[f64; M]; M],
+    mut b: [f64; M],
+    m: usize,
+) -> Option<[f64; M]> {
+    for col in 0..m {
+        let mut piv = col;
+        for i in col + 1..m {
+            if a[i][col].abs().total_cmp(&a[piv][col].abs()).is_ge() {
+                piv = i;
+            }
+        }
+        if a[piv][col].is_nan() || a[piv][col].abs() <= 1e-300 {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        for row in col + 1..m {
+            let f = a[row][col] / a[col][col];
+            for k in col..m {
+                a[row][k] -= f * a[col][k];
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; M];
+    for row in (0..m).rev() {
+        let mut s = b[row];
+        for k in row + 1..m {
+            s -= a[row][k] * x[k];
+        }
+        x[row] = s / a[row][row];
+    }
+    Some(x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -125,40 +125,6 @@ fn constraint_response(chol: &kin::Chol, sd: &SeatDef, mu: &[f64; 3]) -> [f64; N
     chol.solve(&g)
 }
 
-/// Gaussian elimination with partial pivoting on the leading m×m block (m ≤ 3).
-fn solve_small(mut a: [[f64; 3]; 3], mut b: [f64; 3], m: usize) -> Option<[f64; 3]> {
-    for col in 0..m {
-        // The last of the largest |a[i][col]| (what `Iterator::max_by` picks).
-        let mut piv = col;
-        for i in col + 1..m {
-            if a[i][col].abs().total_cmp(&a[piv][col].abs()).is_ge() {
-                piv = i;
-            }
-        }
-        if a[piv][col].abs() < 1e-300 {
-            return None;
-        }
-        a.swap(col, piv);
-        b.swap(col, piv);
-        for row in col + 1..m {
-            let f = a[row][col] / a[col][col];
-            for k in col..m {
-                a[row][k] -= f * a[col][k];
-            }
-            b[row] -= f * b[col];
-        }
-    }
-    let mut x = [0.0; 3];
-    for row in (0..m).rev() {
-        let mut s = b[row];
-        for k in row + 1..m {
-            s -= a[row][k] * x[k];
-        }
-        x[row] = s / a[row][row];
-    }
-    Some(x)
-}
-
 /// Solves the 3×3 linear complementarity problem w = b + A μ ≥ 0, μ ≥ 0,
 /// wᵀμ = 0 over the candidate indices (others have μ = 0) by enumerating
 /// active sets; A is symmetric positive definite so the solution is unique.
@@ -193,7 +159,7 @@ fn solve_lcp(a: &[[f64; 3]; 3], b: &[f64; 3], cand: &[usize]) -> Option<[f64; 3]
                     mat[r][c] = a[i][j];
                 }
             }
-            let Some(sol) = solve_small(mat, rhs, m) else {
+            let Some(sol) = crate::kin::solve_pivoted(mat, rhs, m) else {
                 continue;
             };
             for (r, &i) in act.iter().enumerate() {
