@@ -10,7 +10,8 @@
 use crate::error::ModelError;
 use crate::kin::{Chol, N, TS, XS, YS};
 use crate::model::{
-    DamperIntegration, Dampers, Eval, FloorAccel, Forces, History, Model, N_DAMPERS,
+    DamperIntegration, Dampers, Eval, FRICTION_SLOT, FloorAccel, Forces, History, Model,
+    N_DAMPERS,
 };
 
 /// Which integrator, with its accuracy settings.
@@ -310,17 +311,21 @@ struct PcTest {
 const GAMMA: f64 = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
 
 /// The stiff dampers of one step, linearized: the map
-/// x ↦ (I + γh P M⁻¹ JᵀCJ)⁻¹ x, with J the active damper rows, C their
+/// x ↦ (I + γh P M⁻¹ GᵀCJ)⁻¹ x, with J the active damper rows, G the
+/// directions of their forces (G = J but for the seat friction), C their
 /// coefficients, and P the projection that keeps the ratchet's locked seat
 /// elements locked. By Woodbury it costs one small solve:
-/// (C⁻¹ + γh J P M⁻¹ Jᵀ) λ = J x, result x − γh P M⁻¹ Jᵀ λ.
+/// (C⁻¹ + γh J P M⁻¹ Gᵀ) λ = J x, result x − γh P M⁻¹ Gᵀ λ.
 struct WOp {
     m: usize,
     c: [f64; N_DAMPERS],
     rows: [[f64; N]; N_DAMPERS],
-    /// P M⁻¹ J_kᵀ.
+    /// g_k, the generalized direction of each damper's force (J_k but for
+    /// the seat friction).
+    dirs: [[f64; N]; N_DAMPERS],
+    /// P M⁻¹ g_k.
     pj: [[f64; N]; N_DAMPERS],
-    /// J P M⁻¹ Jᵀ.
+    /// J P M⁻¹ Gᵀ.
     jpj: [[f64; N_DAMPERS]; N_DAMPERS],
 }
 
@@ -331,6 +336,7 @@ impl WOp {
             m: 0,
             c: [0.0; N_DAMPERS],
             rows: [[0.0; N]; N_DAMPERS],
+            dirs: [[0.0; N]; N_DAMPERS],
             pj: [[0.0; N]; N_DAMPERS],
             jpj: [[0.0; N_DAMPERS]; N_DAMPERS],
         };
@@ -338,6 +344,11 @@ impl WOp {
             if d.c[k] > 0.0 {
                 w.c[w.m] = d.c[k];
                 w.rows[w.m] = d.rows[k];
+                w.dirs[w.m] = if k == FRICTION_SLOT {
+                    d.friction_dir
+                } else {
+                    d.rows[k]
+                };
                 w.m += 1;
             }
         }
@@ -367,7 +378,7 @@ impl WOp {
             }
         }
         for k in 0..w.m {
-            let mut u = chol.solve(&w.rows[k]);
+            let mut u = chol.solve(&w.dirs[k]);
             if na > 0 {
                 let mut r = [0.0; N_DAMPERS];
                 for i in 0..na {
@@ -395,7 +406,7 @@ impl WOp {
         Some(w)
     }
 
-    /// (I + gh P M⁻¹ JᵀCJ)⁻¹ x.
+    /// (I + gh P M⁻¹ GᵀCJ)⁻¹ x.
     fn apply(&self, gh: f64, x: &[f64; N]) -> [f64; N] {
         let m = self.m;
         let mut s = [[0.0; N_DAMPERS]; N_DAMPERS];
@@ -408,8 +419,9 @@ impl WOp {
             rhs[a] = dot(&self.rows[a], x);
         }
         let mut out = *x;
-        // C⁻¹ + gh J P M⁻¹ Jᵀ is symmetric positive definite: the solve
-        // cannot fail for finite inputs; if it did, leave x unchanged.
+        // C⁻¹ + gh J P M⁻¹ Gᵀ is regular for finite inputs (symmetric
+        // positive definite where G = J; the friction's g is close to its
+        // row); if the solve failed, leave x unchanged.
         if let Some(lam) = crate::kin::solve_pivoted(s, rhs, m) {
             for k in 0..m {
                 for (o, p) in out.iter_mut().zip(&self.pj[k]) {
@@ -505,6 +517,11 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
                 let mut merged = *d0;
                 for k in 0..N_DAMPERS {
                     merged.c[k] = d0.c[k].max(d1.c[k]);
+                    // The friction's rows exist only while it acts.
+                    if k == FRICTION_SLOT && d0.c[k] == 0.0 {
+                        merged.rows[k] = d1.rows[k];
+                        merged.friction_dir = d1.friction_dir;
+                    }
                 }
                 w = WOp::new(factor_at_start(model, st, &mut made)?, &merged);
                 widened = true;

@@ -443,6 +443,10 @@ impl Chol {
 /// partial pivoting (the last of the largest |a[i][col]| is the pivot); `None`
 /// for a singular or NaN pivot. The one small dense solver: the seat
 /// ratchet's 3×3 active sets and the integrator's implicit dampers.
+///
+/// A NaN pivot is refused rather than carried: the ratchet's copy used to
+/// return a NaN solution there, which its complementarity check then turned
+/// into a lock force of zero (`f64::max(NaN, 0) = 0`), hiding the NaN.
 pub(crate) fn solve_pivoted<const M: usize>(
     mut a: [[f64; M]; M],
     mut b: [f64; M],
@@ -482,6 +486,34 @@ pub(crate) fn solve_pivoted<const M: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn solve_pivoted_solves_with_row_exchanges_and_refuses_bad_pivots() {
+        // The leading 3×3 block; the first pivot needs a row exchange.
+        let a = [
+            [0.0, 2.0, 1.0, 9.0],
+            [4.0, 1.0, 0.0, 9.0],
+            [1.0, 0.0, 3.0, 9.0],
+            [9.0, 9.0, 9.0, 9.0],
+        ];
+        let x_true = [1.0, -2.0, 0.5, 0.0];
+        let mut b = [0.0; 4];
+        for i in 0..3 {
+            b[i] = (0..3).map(|j| a[i][j] * x_true[j]).sum();
+        }
+        let x = solve_pivoted(a, b, 3).expect("regular");
+        for i in 0..3 {
+            assert!((x[i] - x_true[i]).abs() < 1e-14, "{x:?}");
+        }
+        assert_eq!(x[3], 0.0, "outside the block stays zero");
+        // Singular block.
+        let s = [[1.0, 2.0], [2.0, 4.0]];
+        assert_eq!(solve_pivoted(s, [1.0, 1.0], 2), None);
+        // A NaN pivot is refused, not carried into the solution.
+        let n = [[f64::NAN, 0.0], [0.0, 1.0]];
+        assert_eq!(solve_pivoted(n, [1.0, 1.0], 2), None);
+        assert_eq!(solve_pivoted([[f64::NAN]], [1.0], 1), None);
+    }
 
     /// A mass matrix of the model's structure at a random-ish posture.
     fn matrix(seed: u64) -> [[f64; N]; N] {

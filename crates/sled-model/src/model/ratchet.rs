@@ -186,3 +186,30 @@ fn solve_lcp(a: &[[f64; 3]; 3], b: &[f64; 3], cand: &[usize]) -> Option<[f64; 3]
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lcp_solves_a_locked_pair_and_leaves_a_releasing_element_free() {
+        let a = [[2.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        // Elements 0 and 1 would go negative, 2 opens by itself.
+        let b = [-1.0, -0.5, 0.3];
+        let mu = solve_lcp(&a, &b, &[0, 1, 2]).expect("a solution");
+        assert!(mu[2] == 0.0);
+        for i in 0..2 {
+            let w = b[i] + (0..3).map(|j| a[i][j] * mu[j]).sum::<f64>();
+            assert!(w.abs() < 1e-12 && mu[i] > 0.0, "{mu:?}");
+        }
+    }
+
+    #[test]
+    fn lcp_with_a_nan_matrix_finds_no_lock_instead_of_a_zero_one() {
+        // Before the solvers were one, the NaN pivot gave a NaN μ that the
+        // final clamp `max(0)` turned into 0: Some([0, 0, 0]), a lock of no
+        // force, silently. Now the active set is refused and so is the LCP.
+        let a = [[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        assert_eq!(solve_lcp(&a, &[-1.0, 0.0, 0.0], &[0]), None);
+    }
+}
