@@ -31,6 +31,20 @@ pub enum Method {
         /// Largest time increment (s).
         dt_max_s: f64,
     },
+    /// The report's predictor–corrector steps (Eqs. 1–4, with the stiff
+    /// dampers linearized as for [`Method::PredictorCorrector`]) and its
+    /// accuracy measure SUMS, with a continuous PI step-size controller in
+    /// place of halving and doubling: Δt_new = Δt · 0.9 (TOL/SUMS)^0.233 ·
+    /// (SUMS_prev/TOL)^0.133, between ×0.2 and ×2 (SUMS ∝ Δt³; Hairer &
+    /// Wanner II, IV.2). A step with SUMS > TOL is redone shorter.
+    PredictorCorrectorPi {
+        /// TOL: upper limit of SUMS (in and rad).
+        tol: f64,
+        /// Smallest time increment (s).
+        dti_s: f64,
+        /// Largest time increment (s).
+        dt_max_s: f64,
+    },
     /// Dormand–Prince 5(4) with PI-free elementary step control, FSAL, and
     /// event location: a step that crosses a switching event is cut back to
     /// end just past it.
@@ -63,11 +77,25 @@ impl Method {
             dt_max_s: 5e-4,
         }
     }
+    /// The predictor–corrector with the PI step-size controller and its
+    /// default tolerance.
+    pub const fn predictor_corrector_pi() -> Method {
+        Method::PredictorCorrectorPi {
+            tol: 1e-6,
+            dti_s: 1e-8,
+            dt_max_s: 5e-4,
+        }
+    }
     fn dt_max(&self) -> f64 {
         match *self {
             Method::PredictorCorrector { dt_max_s, .. }
+            | Method::PredictorCorrectorPi { dt_max_s, .. }
             | Method::DormandPrince { dt_max_s, .. } => dt_max_s,
         }
+    }
+    /// True for the predictor–corrector steps (either step control).
+    fn is_pc(&self) -> bool {
+        !matches!(self, Method::DormandPrince { .. })
     }
     /// Stable step × spectral radius: inside the real-axis stability limit
     /// (2 for the predictor–corrector, 3.3 for Dormand–Prince) with margin,
@@ -75,7 +103,7 @@ impl Method {
     /// stays below round-off over seconds.
     fn stability_factor(&self) -> f64 {
         match self {
-            Method::PredictorCorrector { .. } => 1.8,
+            Method::PredictorCorrector { .. } | Method::PredictorCorrectorPi { .. } => 1.8,
             Method::DormandPrince { .. } => 2.5,
         }
     }
@@ -220,8 +248,8 @@ where
     C: FnMut(&IntState),
 {
     let rho = model.spectral_radius();
-    let linearized = matches!(method, Method::PredictorCorrector { .. })
-        && model.damper_integration() == DamperIntegration::Linearized;
+    let linearized =
+        method.is_pc() && model.damper_integration() == DamperIntegration::Linearized;
     let dt_max = if linearized {
         method.dt_max().min(model.stable_step_linearized_s())
     } else if rho > 0.0 {
@@ -251,7 +279,20 @@ where
                 accel,
                 PcTest {
                     test1,
-                    test2,
+                    control: Control::HalveDouble { test2 },
+                    dti: dti_s,
+                },
+                linearized,
+            )?,
+            Method::PredictorCorrectorPi { tol, dti_s, .. } => pc_step(
+                model,
+                st,
+                h_cap,
+                dt_max,
+                accel,
+                PcTest {
+                    test1: tol,
+                    control: Control::Pi,
                     dti: dti_s,
                 },
                 linearized,
@@ -294,13 +335,28 @@ fn commit<F: Fn(f64) -> FloorAccel>(
     Ok(())
 }
 
-/// The accuracy test of the predictor–corrector (TEST1, TEST2, DTI).
+/// The accuracy test of the predictor–corrector (TEST1, DTI) and how the
+/// step follows it.
 #[derive(Debug, Clone, Copy)]
 struct PcTest {
     test1: f64,
-    test2: f64,
+    control: Control,
     dti: f64,
 }
+
+/// Step-size control of the predictor–corrector.
+#[derive(Debug, Clone, Copy)]
+enum Control {
+    /// The report's: halve and redo above TEST1, double below TEST2.
+    HalveDouble { test2: f64 },
+    /// Continuous PI control on SUMS / TEST1.
+    Pi,
+}
+
+/// PI exponents for an error estimate of order Δt³ (Hairer & Wanner II,
+/// IV.2: β = 0.4/3, α = 1/3 − 0.75 β).
+const PI_ALPHA: f64 = 1.0 / 3.0 - 0.75 * PI_BETA;
+const PI_BETA: f64 = 0.4 / 3.0;
 
 /// γ of the two-stage Rosenbrock-W method ROS2 (Verwer, Spee, Blom and
 /// Hundsdorfer 1999). Both roots of γ² − 2γ + ½ = 0 make its stability
@@ -554,7 +610,14 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
             }
         }
         if !sums.is_finite() || (sums > test.test1 && h > test.dti) {
-            h = (h * 0.5).max(test.dti);
+            let fac = match test.control {
+                Control::HalveDouble { .. } => 0.5,
+                Control::Pi if sums.is_finite() => {
+                    (0.9 * (test.test1 / sums).powf(1.0 / 3.0)).clamp(0.2, 0.9)
+                }
+                Control::Pi => 0.2,
+            };
+            h = (h * fac).max(test.dti);
             halved = true;
             st.stats.rejected += 1;
             continue;
@@ -570,7 +633,19 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
         st.dt_last_s = h;
         // A step shortened only to land on a break keeps the nominal increment.
         let base = if halved { h } else { h_nom };
-        st.dt = if sums < test.test2 { 2.0 * base } else { base }.min(dt_max);
+        st.dt = match test.control {
+            Control::HalveDouble { test2 } => if sums < test2 { 2.0 * base } else { base },
+            Control::Pi => {
+                let e = (sums / test.test1).max(1e-6);
+                let mut fac = (0.9 * e.powf(-PI_ALPHA) * st.err_prev.powf(PI_BETA)).clamp(0.2, 2.0);
+                if halved {
+                    fac = fac.min(1.0);
+                }
+                st.err_prev = e.max(1e-4);
+                if h < base { base } else { h * fac }
+            }
+        }
+        .min(dt_max);
         return Ok(());
     }
 }
