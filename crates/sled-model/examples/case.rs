@@ -3,7 +3,7 @@
 //!
 //! cargo run --release -p sled-model --example case -- [--col B] [--ra 5660 | --rag 25]
 //!   [--quo 0.2] [--slack 0] [--harness SH] [--tri PEAK,RISE,DUR] [--set CODE=V ...]
-//!   [--method pc|pci|dp] [--tol X] [--law ratchet|ep] [--tend 0.3] [--csv FILE]
+//!   [--method pc|dp] [--tol X] [--law ratchet|ep] [--tend 0.3] [--csv FILE]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
 
 use sled_model::table2::Column;
@@ -92,12 +92,6 @@ fn main() {
             dt_max_s: 5e-4,
         },
         ("dp", None) => Method::dormand_prince(),
-        ("pci", Some(t)) => Method::PredictorCorrectorPi {
-            tol: t,
-            dti_s: 1e-8,
-            dt_max_s: 5e-4,
-        },
-        ("pci", None) => Method::predictor_corrector_pi(),
         (_, Some(t)) => Method::PredictorCorrector {
             test1: t,
             test2: t / 16.0,
@@ -114,7 +108,7 @@ fn main() {
     let opts = RunOptions {
         method: m,
         t_end_s: t_end,
-        output_interval_s: std::env::var("CASE_DT_OUT").map_or(5e-4, |v| v.parse().unwrap()),
+        output_interval_s: 5e-4,
     };
     let t0 = std::time::Instant::now();
     let tr = run(&model, &tri, &opts).unwrap();

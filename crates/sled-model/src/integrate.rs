@@ -10,8 +10,7 @@
 use crate::error::ModelError;
 use crate::kin::{Chol, N, TS, XS, YS};
 use crate::model::{
-    DamperIntegration, Dampers, Eval, FRICTION_SLOT, FloorAccel, Forces, History, Model,
-    N_DAMPERS,
+    DamperIntegration, Dampers, Eval, FloorAccel, Forces, History, Model, N_DAMPERS,
 };
 
 /// Which integrator, with its accuracy settings.
@@ -27,20 +26,6 @@ pub enum Method {
         /// TEST2: lower limit of SUMS below which Δt doubles.
         test2: f64,
         /// DTI: smallest time increment (s).
-        dti_s: f64,
-        /// Largest time increment (s).
-        dt_max_s: f64,
-    },
-    /// The report's predictor–corrector steps (Eqs. 1–4, with the stiff
-    /// dampers linearized as for [`Method::PredictorCorrector`]) and its
-    /// accuracy measure SUMS, with a continuous PI step-size controller in
-    /// place of halving and doubling: Δt_new = Δt · 0.9 (TOL/SUMS)^0.233 ·
-    /// (SUMS_prev/TOL)^0.133, between ×0.2 and ×2 (SUMS ∝ Δt³; Hairer &
-    /// Wanner II, IV.2). A step with SUMS > TOL is redone shorter.
-    PredictorCorrectorPi {
-        /// TOL: upper limit of SUMS (in and rad).
-        tol: f64,
-        /// Smallest time increment (s).
         dti_s: f64,
         /// Largest time increment (s).
         dt_max_s: f64,
@@ -77,25 +62,11 @@ impl Method {
             dt_max_s: 5e-4,
         }
     }
-    /// The predictor–corrector with the PI step-size controller and its
-    /// default tolerance.
-    pub const fn predictor_corrector_pi() -> Method {
-        Method::PredictorCorrectorPi {
-            tol: 1e-6,
-            dti_s: 1e-8,
-            dt_max_s: 5e-4,
-        }
-    }
     fn dt_max(&self) -> f64 {
         match *self {
             Method::PredictorCorrector { dt_max_s, .. }
-            | Method::PredictorCorrectorPi { dt_max_s, .. }
             | Method::DormandPrince { dt_max_s, .. } => dt_max_s,
         }
-    }
-    /// True for the predictor–corrector steps (either step control).
-    fn is_pc(&self) -> bool {
-        !matches!(self, Method::DormandPrince { .. })
     }
     /// Stable step × spectral radius: inside the real-axis stability limit
     /// (2 for the predictor–corrector, 3.3 for Dormand–Prince) with margin,
@@ -103,7 +74,7 @@ impl Method {
     /// stays below round-off over seconds.
     fn stability_factor(&self) -> f64 {
         match self {
-            Method::PredictorCorrector { .. } | Method::PredictorCorrectorPi { .. } => 1.8,
+            Method::PredictorCorrector { .. } => 1.8,
             Method::DormandPrince { .. } => 2.5,
         }
     }
@@ -248,8 +219,8 @@ where
     C: FnMut(&IntState),
 {
     let rho = model.spectral_radius();
-    let linearized =
-        method.is_pc() && model.damper_integration() == DamperIntegration::Linearized;
+    let linearized = matches!(method, Method::PredictorCorrector { .. })
+        && model.damper_integration() == DamperIntegration::Linearized;
     let dt_max = if linearized {
         method.dt_max().min(model.stable_step_linearized_s())
     } else if rho > 0.0 {
@@ -279,20 +250,7 @@ where
                 accel,
                 PcTest {
                     test1,
-                    control: Control::HalveDouble { test2 },
-                    dti: dti_s,
-                },
-                linearized,
-            )?,
-            Method::PredictorCorrectorPi { tol, dti_s, .. } => pc_step(
-                model,
-                st,
-                h_cap,
-                dt_max,
-                accel,
-                PcTest {
-                    test1: tol,
-                    control: Control::Pi,
+                    test2,
                     dti: dti_s,
                 },
                 linearized,
@@ -335,28 +293,13 @@ fn commit<F: Fn(f64) -> FloorAccel>(
     Ok(())
 }
 
-/// The accuracy test of the predictor–corrector (TEST1, DTI) and how the
-/// step follows it.
+/// The accuracy test of the predictor–corrector (TEST1, TEST2, DTI).
 #[derive(Debug, Clone, Copy)]
 struct PcTest {
     test1: f64,
-    control: Control,
+    test2: f64,
     dti: f64,
 }
-
-/// Step-size control of the predictor–corrector.
-#[derive(Debug, Clone, Copy)]
-enum Control {
-    /// The report's: halve and redo above TEST1, double below TEST2.
-    HalveDouble { test2: f64 },
-    /// Continuous PI control on SUMS / TEST1.
-    Pi,
-}
-
-/// PI exponents for an error estimate of order Δt³ (Hairer & Wanner II,
-/// IV.2: β = 0.4/3, α = 1/3 − 0.75 β).
-const PI_ALPHA: f64 = 1.0 / 3.0 - 0.75 * PI_BETA;
-const PI_BETA: f64 = 0.4 / 3.0;
 
 /// γ of the two-stage Rosenbrock-W method ROS2 (Verwer, Spee, Blom and
 /// Hundsdorfer 1999). Both roots of γ² − 2γ + ½ = 0 make its stability
@@ -367,21 +310,17 @@ const PI_BETA: f64 = 0.4 / 3.0;
 const GAMMA: f64 = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
 
 /// The stiff dampers of one step, linearized: the map
-/// x ↦ (I + γh P M⁻¹ GᵀCJ)⁻¹ x, with J the active damper rows, G the
-/// directions of their forces (G = J but for the seat friction), C their
+/// x ↦ (I + γh P M⁻¹ JᵀCJ)⁻¹ x, with J the active damper rows, C their
 /// coefficients, and P the projection that keeps the ratchet's locked seat
 /// elements locked. By Woodbury it costs one small solve:
-/// (C⁻¹ + γh J P M⁻¹ Gᵀ) λ = J x, result x − γh P M⁻¹ Gᵀ λ.
+/// (C⁻¹ + γh J P M⁻¹ Jᵀ) λ = J x, result x − γh P M⁻¹ Jᵀ λ.
 struct WOp {
     m: usize,
     c: [f64; N_DAMPERS],
     rows: [[f64; N]; N_DAMPERS],
-    /// g_k, the generalized direction of each damper's force (J_k but for
-    /// the seat friction).
-    dirs: [[f64; N]; N_DAMPERS],
-    /// P M⁻¹ g_k.
+    /// P M⁻¹ J_kᵀ.
     pj: [[f64; N]; N_DAMPERS],
-    /// J P M⁻¹ Gᵀ.
+    /// J P M⁻¹ Jᵀ.
     jpj: [[f64; N_DAMPERS]; N_DAMPERS],
 }
 
@@ -392,7 +331,6 @@ impl WOp {
             m: 0,
             c: [0.0; N_DAMPERS],
             rows: [[0.0; N]; N_DAMPERS],
-            dirs: [[0.0; N]; N_DAMPERS],
             pj: [[0.0; N]; N_DAMPERS],
             jpj: [[0.0; N_DAMPERS]; N_DAMPERS],
         };
@@ -400,11 +338,6 @@ impl WOp {
             if d.c[k] > 0.0 {
                 w.c[w.m] = d.c[k];
                 w.rows[w.m] = d.rows[k];
-                w.dirs[w.m] = if k == FRICTION_SLOT {
-                    d.friction_dir
-                } else {
-                    d.rows[k]
-                };
                 w.m += 1;
             }
         }
@@ -434,7 +367,7 @@ impl WOp {
             }
         }
         for k in 0..w.m {
-            let mut u = chol.solve(&w.dirs[k]);
+            let mut u = chol.solve(&w.rows[k]);
             if na > 0 {
                 let mut r = [0.0; N_DAMPERS];
                 for i in 0..na {
@@ -462,7 +395,7 @@ impl WOp {
         Some(w)
     }
 
-    /// (I + gh P M⁻¹ GᵀCJ)⁻¹ x.
+    /// (I + gh P M⁻¹ JᵀCJ)⁻¹ x.
     fn apply(&self, gh: f64, x: &[f64; N]) -> [f64; N] {
         let m = self.m;
         let mut s = [[0.0; N_DAMPERS]; N_DAMPERS];
@@ -475,9 +408,8 @@ impl WOp {
             rhs[a] = dot(&self.rows[a], x);
         }
         let mut out = *x;
-        // C⁻¹ + gh J P M⁻¹ Gᵀ is regular for finite inputs (symmetric
-        // positive definite where G = J; the friction's g is close to its
-        // row); if the solve failed, leave x unchanged.
+        // C⁻¹ + gh J P M⁻¹ Jᵀ is symmetric positive definite: the solve
+        // cannot fail for finite inputs; if it did, leave x unchanged.
         if let Some(lam) = crate::kin::solve_pivoted(s, rhs, m) {
             for k in 0..m {
                 for (o, p) in out.iter_mut().zip(&self.pj[k]) {
@@ -573,11 +505,6 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
                 let mut merged = *d0;
                 for k in 0..N_DAMPERS {
                     merged.c[k] = d0.c[k].max(d1.c[k]);
-                    // The friction's rows exist only while it acts.
-                    if k == FRICTION_SLOT && d0.c[k] == 0.0 {
-                        merged.rows[k] = d1.rows[k];
-                        merged.friction_dir = d1.friction_dir;
-                    }
                 }
                 w = WOp::new(factor_at_start(model, st, &mut made)?, &merged);
                 widened = true;
@@ -610,14 +537,7 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
             }
         }
         if !sums.is_finite() || (sums > test.test1 && h > test.dti) {
-            let fac = match test.control {
-                Control::HalveDouble { .. } => 0.5,
-                Control::Pi if sums.is_finite() => {
-                    (0.9 * (test.test1 / sums).powf(1.0 / 3.0)).clamp(0.2, 0.9)
-                }
-                Control::Pi => 0.2,
-            };
-            h = (h * fac).max(test.dti);
+            h = (h * 0.5).max(test.dti);
             halved = true;
             st.stats.rejected += 1;
             continue;
@@ -633,19 +553,7 @@ fn pc_step<F: Fn(f64) -> FloorAccel>(
         st.dt_last_s = h;
         // A step shortened only to land on a break keeps the nominal increment.
         let base = if halved { h } else { h_nom };
-        st.dt = match test.control {
-            Control::HalveDouble { test2 } => if sums < test2 { 2.0 * base } else { base },
-            Control::Pi => {
-                let e = (sums / test.test1).max(1e-6);
-                let mut fac = (0.9 * e.powf(-PI_ALPHA) * st.err_prev.powf(PI_BETA)).clamp(0.2, 2.0);
-                if halved {
-                    fac = fac.min(1.0);
-                }
-                st.err_prev = e.max(1e-4);
-                if h < base { base } else { h * fac }
-            }
-        }
-        .min(dt_max);
+        st.dt = if sums < test.test2 { 2.0 * base } else { base }.min(dt_max);
         return Ok(());
     }
 }

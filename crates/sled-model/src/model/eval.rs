@@ -9,8 +9,7 @@ use crate::kin::{self, DEL, Kin, N, NP, T2, T3, T4, T5, T6, T7, T8, TB, TS, XS, 
 use crate::params::{G_IN_S2, SeatLaw};
 
 use super::{
-    CushionAngle, Dampers, Eval, FRICTION_SLOT, FloorAccel, Forces, FrictionSlip, History, Model,
-    N_DAMPERS,
+    CushionAngle, Dampers, Eval, FloorAccel, Forces, FrictionSlip, History, Model, N_DAMPERS,
 };
 
 impl Model {
@@ -21,7 +20,6 @@ impl Model {
         let mut d = Dampers {
             c: [0.0; N_DAMPERS],
             rows: [[0.0; N]; N_DAMPERS],
-            friction_dir: [0.0; N],
             locked: f.locked,
             seat_rows: [[0.0; 3]; 3],
         };
@@ -64,34 +62,6 @@ impl Model {
         }
         if l.kr2 > 0.0 && !f.locked[2] {
             d.c[4] = l.kr2;
-        }
-        // The seat friction's linear range (Eqs. 22–23: μ_S = the slip in
-        // in/s below U) is a damper of P_C lb·s/in between pelvis and seat:
-        // at the cushion's peak (3,000 lb) the stiffest element of the
-        // model. Its force −μ_S P_C g acts along g = ∂(contact point)/∂q
-        // (Eq. 9's couple); its rate is the slip measure's row.
-        if p.u > 0.0 && f.pc > 0.0 && f.slip_ips.abs() < p.u {
-            let r = self.geom.lb + q[DEL];
-            let (h, cp) = (f.pelvis_height, f.pelvis_along / r);
-            let g = &mut d.friction_dir;
-            g[DEL] = cp;
-            g[TB] = -h;
-            g[T2] = -h;
-            let row = &mut d.rows[FRICTION_SLOT];
-            match self.friction_slip {
-                FrictionSlip::PelvisVelocity => {
-                    // ẋ₁ − ẋ_S: mass 1 depends on x_S, y_S, δ, θ_B.
-                    let cols = kin::POINT_COLS[1];
-                    for j in 0..N {
-                        if cols & (1 << j) != 0 {
-                            row[j] = ev.kin.d[j][0];
-                        }
-                    }
-                    row[XS] -= 1.0;
-                }
-                FrictionSlip::ContactPoint => *row = *g,
-            }
-            d.c[FRICTION_SLOT] = f.pc;
         }
         d
     }

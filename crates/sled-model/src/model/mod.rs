@@ -213,26 +213,18 @@ pub enum DamperIntegration {
 }
 
 /// Slots of [`Dampers`]: foot vertical, foot horizontal, load limiter,
-/// front legs, rear legs, seat friction.
-pub(crate) const N_DAMPERS: usize = 6;
+/// front legs, rear legs.
+pub(crate) const N_DAMPERS: usize = 5;
 
-/// Slot of the seat friction's linear range in [`Dampers`].
-pub(crate) const FRICTION_SLOT: usize = 5;
-
-/// The stiff dampers at one state, linearized: slot k exerts the
-/// generalized force −c_k (J_k · q̇) g_k, with g_k = J_k for every slot
-/// but the seat friction's (c_k = 0: inactive). Rows are given for every
-/// slot whether it acts or not.
+/// The stiff dampers at one state, linearized: slot k exerts the force
+/// −c_k (J_k · q̇) along its rate J_k q̇ (c_k = 0: inactive). Rows are
+/// given for every slot whether it acts or not.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Dampers {
     /// Damping coefficients (lb·s/in), 0 where inactive.
     pub(crate) c: [f64; N_DAMPERS],
     /// ∂(rate)/∂q̇ of each slot.
     pub(crate) rows: [[f64; N]; N_DAMPERS],
-    /// g of the seat friction: the generalized direction of its force,
-    /// which Eq. 22's measure (the pelvis's velocity, not the contact
-    /// point's slip) makes differ from its rate row.
-    pub(crate) friction_dir: [f64; N],
     /// Ratchet: the seat elements held by the no-unloading constraint.
     pub(crate) locked: [bool; 3],
     /// Rows of the seat deformations on (θ_S, x_S, y_S) (the ratchet's constraints).
