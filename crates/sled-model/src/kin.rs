@@ -444,9 +444,10 @@ impl Chol {
 /// for a singular or NaN pivot. The one small dense solver: the seat
 /// ratchet's 3×3 active sets and the integrator's implicit dampers.
 ///
-/// A NaN pivot is refused rather than carried: the ratchet's copy used to
-/// return a NaN solution there, which its complementarity check then turned
-/// into a lock force of zero (`f64::max(NaN, 0) = 0`), hiding the NaN.
+/// A NaN pivot is refused rather than carried (the damper solve's rule):
+/// the ratchet's copy used to return a NaN solution there, which its
+/// complementarity check then clamped to a lock force of zero
+/// (`f64::max(NaN, 0) = 0`).
 pub(crate) fn solve_pivoted<const M: usize>(
     mut a: [[f64; M]; M],
     mut b: [f64; M],

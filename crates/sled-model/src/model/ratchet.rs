@@ -208,7 +208,9 @@ mod tests {
     fn lcp_with_a_nan_matrix_finds_no_lock_instead_of_a_zero_one() {
         // Before the solvers were one, the NaN pivot gave a NaN μ that the
         // final clamp `max(0)` turned into 0: Some([0, 0, 0]), a lock of no
-        // force, silently. Now the active set is refused and so is the LCP.
+        // force. (In a run a NaN in A means a NaN factor of M, and the
+        // evaluation's finite-acceleration check stops it either way.) Now
+        // the active set is refused, and with it the only candidate.
         let a = [[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         assert_eq!(solve_lcp(&a, &[-1.0, 0.0, 0.0], &[0]), None);
     }
