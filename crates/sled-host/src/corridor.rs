@@ -165,11 +165,7 @@ impl Corridor {
             r.samples,
             r.seed,
             r.inputs.len(),
-            if r.failed > 0 {
-                format!(", {} failed and left out", r.failed)
-            } else {
-                String::new()
-            }
+            sled_study::text::failed_text(r)
         );
         let _ = writeln!(
             o,
@@ -177,14 +173,7 @@ impl Corridor {
             "peak", "predicted", "p05", "p50", "p95"
         );
         for (pk, c) in plan.prediction.peaks.iter().zip(&r.peaks) {
-            let driver = c
-                .sensitivity
-                .first()
-                .filter(|s| s.index != 0.0)
-                .map_or_else(
-                    || "-".to_string(),
-                    |s| format!("{} (ρ {:+.2})", s.code, s.index),
-                );
+            let driver = sled_study::text::main_driver(c);
             let _ = writeln!(
                 o,
                 "  {:20} {:>10.1} {:>10.1} {:>10.1} {:>10.1}  {:6} {driver}",

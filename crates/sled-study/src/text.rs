@@ -108,11 +108,7 @@ pub fn uncertainty_text(u: &crate::uncertainty::Uncertainty) -> String {
         u.samples,
         u.seed,
         u.inputs.len(),
-        if u.failed > 0 {
-            format!(", {} failed and left out", u.failed)
-        } else {
-            String::new()
-        }
+        failed_text(u)
     );
     let _ = writeln!(
         t,
@@ -120,14 +116,7 @@ pub fn uncertainty_text(u: &crate::uncertainty::Uncertainty) -> String {
         "peak", "nominal", "p05", "p50", "p95"
     );
     for p in &u.peaks {
-        let driver = p
-            .sensitivity
-            .first()
-            .filter(|s| s.index != 0.0)
-            .map_or_else(
-                || "-".to_string(),
-                |s| format!("{} (ρ {:+.2})", s.code, s.index),
-            );
+        let driver = main_driver(p);
         let _ = writeln!(
             t,
             "  {:<28} {:>10.4} {:>10.4} {:>10.4} {:>10.4}  {:<5} {driver}",
@@ -140,6 +129,27 @@ pub fn uncertainty_text(u: &crate::uncertainty::Uncertainty) -> String {
 /// One chart per design variable against time; with a corridor, its 90 %
 /// band (p05–p95 over the samples, on the corridor's time base) shaded
 /// behind the curve.
+/// `, N failed and left out` when samples failed, else nothing.
+pub fn failed_text(u: &crate::uncertainty::Uncertainty) -> String {
+    if u.failed > 0 {
+        format!(", {} failed and left out", u.failed)
+    } else {
+        String::new()
+    }
+}
+
+/// A peak's most influential input with its rank correlation
+/// (`ELB (ρ -0.64)`), or `-` when no input moves it.
+pub fn main_driver(p: &crate::uncertainty::PeakCorridor) -> String {
+    p.sensitivity
+        .first()
+        .filter(|s| s.index != 0.0)
+        .map_or_else(
+            || "-".to_string(),
+            |s| format!("{} (ρ {:+.2})", s.code, s.index),
+        )
+}
+
 pub fn sim_charts(
     title: &str,
     series: &[DesignSample],

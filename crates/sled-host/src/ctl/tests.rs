@@ -624,6 +624,11 @@ fn thread_on_bus(
     let listen = sled_can::open(&bus, &sled_can::OpenOptions::default()).unwrap();
     let mut c = config();
     c.watch = Vec::new();
+    // These threads test what ends a shot besides time (a dropped
+    // supervisor, recorder loss, a stop); a paused VM's overrun streak
+    // (seen: 5 in a row at load 10) must not end it first. Overruns have
+    // their own test, on a thread of their own.
+    c.overrun_abort_streak = 100_000;
     let (_rx_p, rx_c) = rtrb::RingBuffer::new(16);
     let (cmd_p, cmd_c) = rtrb::RingBuffer::new(4);
     let (ev_p, ev_c) = rtrb::RingBuffer::new(256);
