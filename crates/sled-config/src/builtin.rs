@@ -1,6 +1,6 @@
 //! The shipped configuration files, embedded in the binary so `sledctl`
 //! works from any directory: the pulse catalog, the mock and lab rigs, seat
-//! presets A/B/C and the example tests. The files under `rig-config/` are
+//! presets A/B/C, the mock rig's sensor file and the example tests. The files under `rig-config/` are
 //! the source; these are the same bytes.
 
 use sled_pulse::Catalog;
@@ -25,6 +25,10 @@ pub const FILES: &[(&str, &str)] = &[
     (
         "rig-config/rigs/mock.toml",
         include_str!("../../../rig-config/rigs/mock.toml"),
+    ),
+    (
+        "rig-config/sensors/mock.toml",
+        include_str!("../../../rig-config/sensors/mock.toml"),
     ),
     (
         "rig-config/rigs/lab-can0.toml",
@@ -94,7 +98,10 @@ pub fn catalog() -> Result<Catalog, ConfigError> {
 /// The mock rig (userspace virtual bus).
 pub fn mock_rig() -> Result<RigConfig, ConfigError> {
     let path = "rig-config/rigs/mock.toml";
-    parse_rig(path, get(path)?)
+    let text = get(path)?;
+    let mut rig = parse_rig(path, text)?;
+    crate::sensor::attach(&mut rig, path, text, |p| get(p).map(str::to_string))?;
+    Ok(rig)
 }
 
 /// The example lab rig on `can0`.

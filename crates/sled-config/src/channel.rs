@@ -1,6 +1,8 @@
 //! Measurement channels of a rig: where each comes from, its unit,
 //! calibration, range, SAE J211 channel frequency class, optional ISO-MME
-//! code, and the simulator output it is compared with.
+//! code, the simulator output it is compared with, and the serial of its
+//! sensor (`sensor = "LC-20417"`, checked against the rig's sensor file by
+//! crate::sensor::resolve).
 
 use std::collections::BTreeMap;
 
@@ -216,6 +218,8 @@ pub struct ChannelConfig {
     pub sim: Option<SimOutput>,
     /// Sample rate, Hz (the node's).
     pub sample_rate_hz: f64,
+    /// The serial of the sensor on it, in the rig's sensor file (crate::sensor).
+    pub sensor: Option<String>,
 }
 
 /// What the channel parser needs to know about nodes.
@@ -242,6 +246,7 @@ pub(crate) fn parse_channel(
     let sim = t.opt_choice(ctx, "sim", &sim_names);
     let cfc_raw = t.integer(ctx, "cfc", 1, 100_000);
     let iso = t.opt_string(ctx, "iso_mme");
+    let sensor = t.opt_string(ctx, "sensor");
 
     if let Some(n) = &name
         && (n.value.is_empty()
@@ -492,5 +497,6 @@ pub(crate) fn parse_channel(
         iso_mme: iso.map(|i| i.value),
         sim: sim_out,
         sample_rate_hz: rate?,
+        sensor: sensor.map(|s| s.value),
     })
 }

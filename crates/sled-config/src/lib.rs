@@ -23,6 +23,7 @@ pub mod protocol;
 pub mod pulses;
 pub mod rig;
 pub mod seat;
+pub mod sensor;
 mod source;
 pub mod test_def;
 pub mod uncertainty;
@@ -35,6 +36,7 @@ pub use rig::{
     SledConfig, Transport,
 };
 pub use seat::SeatPreset;
+pub use sensor::{Sensor, SensorFile, SensorKind, UsedSensor};
 pub use source::Source;
 pub use test_def::{LoadLimiter, PulseRef, SeatRef, TestConfig};
 pub use uncertainty::{Distribution, Reading, UncertainInput, UncertaintySpec};
@@ -55,6 +57,8 @@ pub enum FileKind {
     Pulses,
     /// A `.csv` table of (time, g): one tabulated pulse.
     PulseTable,
+    /// `[[sensor]]`: a sensor file (crate::sensor).
+    Sensors,
 }
 
 impl FileKind {
@@ -66,6 +70,7 @@ impl FileKind {
             FileKind::Test => "test",
             FileKind::Pulses => "pulse catalog",
             FileKind::PulseTable => "tabulated pulse",
+            FileKind::Sensors => "sensor file",
         }
     }
 }
@@ -130,6 +135,11 @@ pub fn parse_pulses(name: &str, text: &str) -> Result<Catalog, ConfigError> {
     run(name, text, pulses::parse)
 }
 
+/// Parses a sensor file.
+pub fn parse_sensors(name: &str, text: &str) -> Result<SensorFile, ConfigError> {
+    run(name, text, sensor::parse)
+}
+
 /// Which kind of file `text` is, from its top-level keys.
 pub fn detect_kind(name: &str, text: &str) -> Result<FileKind, ConfigError> {
     run(name, text, |mut root, ctx| {
@@ -139,6 +149,7 @@ pub fn detect_kind(name: &str, text: &str) -> Result<FileKind, ConfigError> {
             ("test", FileKind::Test),
             ("pulse", FileKind::Pulses),
             ("family", FileKind::Pulses),
+            ("sensor", FileKind::Sensors),
         ];
         let found: Vec<FileKind> = kinds
             .iter()
@@ -153,7 +164,7 @@ pub fn detect_kind(name: &str, text: &str) -> Result<FileKind, ConfigError> {
                 ctx.error(
                     &(0..0),
                     "",
-                    "not a sledctl configuration: expected a [rig], [seat] or [test] table, or [[pulse]] / [[family]] entries",
+                    "not a sledctl configuration: expected a [rig], [seat] or [test] table, or [[pulse]] / [[family]] / [[sensor]] entries",
                 );
                 None
             }
@@ -161,7 +172,7 @@ pub fn detect_kind(name: &str, text: &str) -> Result<FileKind, ConfigError> {
                 ctx.error(
                     &(0..0),
                     "",
-                    "mixes kinds of configuration: a file is a rig, a seat preset, a test or a pulse catalog",
+                    "mixes kinds of configuration: a file is a rig, a seat preset, a test, a pulse catalog or a sensor file",
                 );
                 None
             }
@@ -177,5 +188,6 @@ pub fn check(name: &str, text: &str, catalog: &Catalog) -> Result<FileKind, Conf
         FileKind::Seat => parse_seat(name, text).map(|_| kind),
         FileKind::Test => parse_test(name, text, catalog).map(|_| kind),
         FileKind::Pulses | FileKind::PulseTable => parse_pulses(name, text).map(|_| kind),
+        FileKind::Sensors => parse_sensors(name, text).map(|_| kind),
     }
 }

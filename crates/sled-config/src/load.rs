@@ -40,7 +40,10 @@ fn diag(
 
 /// Loads a rig file.
 pub fn load_rig(path: &Path) -> Result<RigConfig, ConfigError> {
-    let mut rig = crate::parse_rig(&name(path), &read(path)?)?;
+    let text = read(path)?;
+    let mut rig = crate::parse_rig(&name(path), &text)?;
+    // Its sensor file, relative to the rig file.
+    crate::sensor::attach(&mut rig, &name(path), &text, |p| read(Path::new(p)))?;
     // A relative key file is relative to the rig file.
     if let crate::rig::KeySource::File(f) = &rig.key
         && f.is_relative()
@@ -335,6 +338,10 @@ pub fn check_file(path: &Path, catalog: &Catalog) -> Result<FileKind, ConfigErro
         };
     }
     let kind = crate::check(&shown, &text, catalog)?;
+    if kind == FileKind::Rig {
+        // And the sensor file it names.
+        load_rig(path)?;
+    }
     if kind == FileKind::Test {
         let test = crate::parse_test(&shown, &text, catalog)?;
         let refs = check_test_refs(path, &text, &test, catalog);

@@ -9,7 +9,8 @@
 //!   the shot-to-shot learning update.
 //! - [`limits`]: the in-shot limit monitor; [`watchdog`]: the node
 //!   watchdog.
-//! - [`preshot`]: the pre-shot channel checks (zero, noise, range);
+//! - [`preshot`]: the pre-shot channel checks (zero, noise, range), and
+//!   [`calibration`] the sensors' calibration due dates (today is an argument);
 //!   [`timer_check`]: whether the control timer kept time before arming.
 //!
 //! `sled-host` keeps the threads, the OS's real time, the bus and the
@@ -17,6 +18,7 @@
 #![forbid(unsafe_code)]
 
 pub mod abort;
+pub mod calibration;
 pub mod control;
 pub mod ilc;
 pub mod limits;

@@ -1,12 +1,15 @@
 //! Pre-shot checks: before arming, every load cell and accelerometer is
 //! zeroed (its offset measured and recorded) and its noise and range are
 //! checked on a quiet window of samples. A channel that fails blocks arming
-//! and says why. Pure: the caller collects the window.
+//! and says why. Pure: the caller collects the window. The sensors'
+//! calibration due dates are checked by [`check_calibrations`]
+//! (crate::calibration).
 //!
 //! Values are in each channel's engineering unit (the one its calibration
 //! produces); limits are fractions of the channel's full scale so one rule
 //! fits a 50 kN load cell and a 500 g accelerometer alike.
 
+pub use crate::calibration::{CalibrationCheck, SensorDue, check_calibrations};
 use crate::state::ArmBlocker;
 
 /// How one channel is judged.

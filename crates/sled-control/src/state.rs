@@ -70,6 +70,13 @@ pub enum ArmBlocker {
     TimerUnreliable {
         why: String,
     },
+    /// A sensor on a channel of the shot is past its calibration due date
+    /// (`calibration::check_calibrations`), with no override.
+    CalibrationExpired {
+        serial: String,
+        channel: String,
+        why: String,
+    },
 }
 
 impl fmt::Display for ArmBlocker {
@@ -86,6 +93,11 @@ impl fmt::Display for ArmBlocker {
             ArmBlocker::TimerUnreliable { why } => {
                 write!(f, "the host cannot keep time: {why}")
             }
+            ArmBlocker::CalibrationExpired {
+                serial,
+                channel,
+                why,
+            } => write!(f, "sensor {serial} on {channel}: {why}"),
         }
     }
 }

@@ -4,6 +4,10 @@
 //! acceptance rule), read once into [`Loaded`]; then the [`Plan`], with the
 //! learned command `tune` left for this rig, test and profile when one fits.
 //!
+//! The sensors' calibrations are judged on a day the caller gives
+//! ([`calibrations`], [`refuse_expired`]; the rule is
+//! `sled_control::calibration`), and kept in the record ([`sensors_meta`]).
+//!
 //! What `sledctl run`, `demo` and `tune` share. Reads the configuration
 //! files (through `sled-config`) and a learned command; touches no rig.
 //! Each error says what was being read, then its cause, in one text
@@ -13,6 +17,10 @@ use std::path::{Path, PathBuf};
 
 use sled_config::{RigConfig, SeatPreset, SeatRef, TestConfig, builtin, load};
 use sled_pulse::{AcceptanceRule, Catalog, Pulse};
+
+use sled_control::calibration::{CalibrationCheck, SensorDue, check_calibrations};
+use sled_record::shot::{SensorEntry, SensorsMeta};
+use sled_time::Date;
 
 use crate::error::{HostError, Result};
 use crate::learned::{self, Learned};
@@ -238,6 +246,101 @@ pub fn plan_with_learned(
     }
 }
 
+/// The calibration check of `rig`'s sensors on `today`: each channel's sensor
+/// and its due date, and the DAQ channels that name none.
+pub fn calibrations(
+    rig: &RigConfig,
+    today: Date,
+    override_reason: Option<&str>,
+) -> CalibrationCheck {
+    let dues: Vec<SensorDue> = rig
+        .used_sensors()
+        .into_iter()
+        .map(|u| SensorDue {
+            channel: u.channel,
+            serial: u.sensor.serial,
+            certificate: u.sensor.certificate,
+            due: u.sensor.due,
+        })
+        .collect();
+    let unchecked: Vec<String> = rig
+        .channels
+        .iter()
+        .filter(|c| c.calibration.is_some() && c.sensor.is_none())
+        .map(|c| c.name.clone())
+        .collect();
+    check_calibrations(&dues, &unchecked, today, override_reason)
+}
+
+/// An error naming every expired sensor, unless the check was overridden: a
+/// shot refused here touches nothing. The supervisor applies the same check
+/// again as arm blockers.
+pub fn refuse_expired(rig: &RigConfig, check: &CalibrationCheck) -> Result<()> {
+    let blockers = check.blockers();
+    if blockers.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = blockers.iter().map(ToString::to_string).collect();
+    Err(HostError::config(
+        format!("the sensors of rig `{}`", rig.name),
+        format!(
+            "refusing to arm: {}; recalibrate, or shoot anyway with --calibration-override \"REASON\" (recorded)",
+            list.join("; ")
+        ),
+    ))
+}
+
+/// A recorded signal with its channel's sensor (serial, sensitivity,
+/// calibration date) in its metadata, for exports that are per channel
+/// (ISO-MME); unchanged when the channel names no sensor.
+pub fn with_sensor(signal: sled_record::Signal, rig: &RigConfig, channel: &str) -> sled_record::Signal {
+    use sled_record::shot;
+    match rig.used_sensors().into_iter().find(|u| u.channel == channel) {
+        Some(u) => signal
+            .with(shot::SIGNAL_META_SENSOR_SERIAL, u.sensor.serial)
+            .with(shot::SIGNAL_META_SENSOR_SENSITIVITY, u.sensor.sensitivity)
+            .with(shot::SIGNAL_META_CALIBRATION_DATE, u.sensor.calibrated.to_string()),
+        None => signal,
+    }
+}
+
+/// What the record keeps of the shot's sensors ([`sled_record::shot::META_SENSORS`]).
+pub fn sensors_meta(rig: &RigConfig, check: &CalibrationCheck) -> SensorsMeta {
+    let used = rig.used_sensors();
+    SensorsMeta {
+        checked_on: check.today.to_string(),
+        sensor_file: rig.sensor_file.clone().unwrap_or_default(),
+        sensors: used
+            .into_iter()
+            .map(|u| {
+                let standing = check
+                    .sensors
+                    .iter()
+                    .find(|s| s.sensor.channel == u.channel);
+                let s = u.sensor;
+                SensorEntry {
+                    channel: u.channel,
+                    serial: s.serial,
+                    model: s.model,
+                    kind: s.kind.name().to_string(),
+                    sensitivity: s.sensitivity,
+                    excitation_v: s.excitation_v,
+                    range: s.range,
+                    polarity: if s.inverted { "negative" } else { "positive" }.to_string(),
+                    calibrated: s.calibrated.to_string(),
+                    due: s.due.to_string(),
+                    certificate: s.certificate,
+                    status: standing.map_or("unknown", |s| s.status).to_string(),
+                    days_to_due: standing.map_or(0, |s| s.days_to_due),
+                }
+            })
+            .collect(),
+        unchecked_channels: check.unchecked_channels.clone(),
+        override_reason: check.override_reason.clone(),
+        warnings: check.warnings.clone(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -266,6 +369,47 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("test `/nonexistent/test.toml`: "), "{e}");
+    }
+
+    fn day(s: &str) -> Date {
+        Date::parse(s).unwrap()
+    }
+
+    #[test]
+    fn the_shipped_mock_rig_is_calibrated_on_a_day_before_its_due_dates() {
+        let rig = rig(Path::new("mock")).unwrap();
+        let c = calibrations(&rig, day("2026-12-20"), None);
+        assert_eq!(c.sensors.len(), 9);
+        assert!(c.blockers().is_empty() && c.warnings.is_empty(), "{:?}", c.warnings);
+        assert!(refuse_expired(&rig, &c).is_ok());
+        let meta = sensors_meta(&rig, &c);
+        let belt = meta.sensors.iter().find(|s| s.channel == "belt_load").unwrap();
+        assert_eq!(
+            (belt.serial.as_str(), belt.sensitivity.as_str(), belt.calibrated.as_str()),
+            ("BLT-7731", "0.25 mV/lbf", "2026-10-15")
+        );
+    }
+
+    #[test]
+    fn an_expired_calibration_refuses_the_shot_and_names_the_sensor() {
+        let rig = rig(Path::new("mock")).unwrap();
+        // The belt cells are due 2027-10-15: the day after, they are past due.
+        let c = calibrations(&rig, day("2027-10-16"), None);
+        let e = refuse_expired(&rig, &c).unwrap_err().to_string();
+        assert!(
+            e.contains("refusing to arm: sensor BLT-7731 on belt_load: calibration was due 2027-10-15 (1 day ago, certificate CAL-2026-1015-07)"),
+            "{e}"
+        );
+        assert!(e.contains("BLT-7732 on harness_load") && e.contains("--calibration-override"), "{e}");
+        // The accelerometers (due 2027-09-01) too; the seat cells (2027-11-02) only warn.
+        assert_eq!(c.blockers().len(), 2 + 4);
+        assert_eq!(c.warnings.len(), 3, "{:?}", c.warnings);
+        // Overridden with a reason: allowed, and the record says so.
+        let c = calibrations(&rig, day("2027-10-16"), Some("recalibration booked; QA ok"));
+        assert!(refuse_expired(&rig, &c).is_ok());
+        let meta = sensors_meta(&rig, &c);
+        assert_eq!(meta.override_reason.as_deref(), Some("recalibration booked; QA ok"));
+        assert!(meta.sensors.iter().any(|s| s.serial == "BLT-7731" && s.status == "expired" && s.days_to_due == -1));
     }
 
     #[test]

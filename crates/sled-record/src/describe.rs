@@ -44,7 +44,44 @@ pub fn info_json(rec: &Record) -> serde_json::Value {
             "name": a.name, "media_type": a.media_type, "bytes": a.data.len(),
         })).collect::<Vec<_>>(),
         "summary": rec.summary(),
+        "sensors": rec.metadata_as::<layout::SensorsMeta>(layout::META_SENSORS).ok().flatten(),
     })
+}
+
+/// The `sensors` lines of `log info`: each channel's sensor and calibration as the shot was
+/// judged, and any override (nothing for a record written before sensors were kept).
+pub fn sensors_lines(rec: &Record) -> String {
+    let mut out = String::new();
+    let Ok(Some(m)) = rec.metadata_as::<layout::SensorsMeta>(layout::META_SENSORS) else {
+        return out;
+    };
+    let _ = writeln!(
+        out,
+        "\nsensors     calibrations judged on {} ({})",
+        m.checked_on,
+        if m.sensor_file.is_empty() { "no sensor file" } else { &m.sensor_file }
+    );
+    if !m.sensors.is_empty() {
+        let _ = writeln!(
+            out,
+            "  {:20} {:10} {:12} {:10} {:10} {:9} certificate",
+            "channel", "serial", "sensitivity", "calibrated", "due", "status"
+        );
+    }
+    for s in &m.sensors {
+        let _ = writeln!(
+            out,
+            "  {:20} {:10} {:12} {:10} {:10} {:9} {}",
+            s.channel, s.serial, s.sensitivity, s.calibrated, s.due, s.status, s.certificate
+        );
+    }
+    if let Some(r) = &m.override_reason {
+        let _ = writeln!(out, "  calibration override: {r}");
+    }
+    for c in &m.unchecked_channels {
+        let _ = writeln!(out, "  {c}: no sensor named, calibration not checked");
+    }
+    out
 }
 
 /// What `log info` prints: the same as [`info_json`], as tables for people.
@@ -90,6 +127,7 @@ pub fn info_text(rec: &Record) -> String {
         }
     }
     out.push_str(&gaps_info_lines(rec));
+    out.push_str(&sensors_lines(rec));
     let signals = rec.signals();
     if !signals.is_empty() {
         let _ = writeln!(

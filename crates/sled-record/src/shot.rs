@@ -96,6 +96,58 @@ pub const META_TIMESYNC: &str = "sledctl.timesync";
 /// the host's receive thread, and the rig's limits applied to them ([`GapsMeta`]).
 pub const META_GAPS: &str = "sledctl.gaps";
 
+/// Signal metadata: the serial of the channel's sensor (the rig's sensor file).
+pub const SIGNAL_META_SENSOR_SERIAL: &str = "sensor_serial";
+/// Signal metadata: the sensor's calibrated sensitivity as written (`0.25 mV/lbf`).
+pub const SIGNAL_META_SENSOR_SENSITIVITY: &str = "sensor_sensitivity";
+/// Signal metadata: the sensor's last calibration date (`YYYY-MM-DD`).
+pub const SIGNAL_META_CALIBRATION_DATE: &str = "calibration_date";
+
+/// Metadata record: every sensor of the shot's channels with its calibration, how each stood
+/// on the day of the shot and any operator override ([`SensorsMeta`]).
+pub const META_SENSORS: &str = "sledctl.sensors";
+
+/// One sensor of a shot, as [`META_SENSORS`] keeps it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SensorEntry {
+    pub channel: String,
+    pub serial: String,
+    pub model: String,
+    /// `load_cell`, `accelerometer`, `displacement`, `velocity`.
+    pub kind: String,
+    /// As written in the sensor file (`0.25 mV/lbf`).
+    pub sensitivity: String,
+    pub excitation_v: f64,
+    /// ± rated range as written (`8000 lbf`).
+    pub range: String,
+    /// `positive` or `negative`.
+    pub polarity: String,
+    /// `YYYY-MM-DD`.
+    pub calibrated: String,
+    /// `YYYY-MM-DD`.
+    pub due: String,
+    pub certificate: String,
+    /// On the day of the shot: `ok`, `due_soon` or `expired`.
+    pub status: String,
+    /// Days from the shot to the due date (negative: past due).
+    pub days_to_due: i64,
+}
+
+/// What [`META_SENSORS`] holds.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SensorsMeta {
+    /// The day the calibrations were judged on (`YYYY-MM-DD`, UTC).
+    pub checked_on: String,
+    /// The rig's sensor file, as the rig names it (empty: none).
+    pub sensor_file: String,
+    pub sensors: Vec<SensorEntry>,
+    /// DAQ channels that name no sensor (calibration not checked).
+    pub unchecked_channels: Vec<String>,
+    /// The operator's reason to shoot with an expired calibration, when given.
+    pub override_reason: Option<String>,
+    pub warnings: Vec<String>,
+}
+
 /// The channel classes a missing-sample limit is set for (the rig file's `[acceptance]`).
 pub const GAP_CLASSES: [&str; 3] = ["sled", "seat", "dummy"];
 

@@ -12,6 +12,10 @@
 //! the virtual bus stamps frames with it and why transports convert kernel
 //! receive timestamps onto it.
 
+mod date;
+
+pub use date::{Date, today_utc};
+
 use std::fmt;
 use std::ops::{Add, Sub};
 use std::sync::{Condvar, Mutex};

@@ -164,6 +164,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     // business on a real rig; --no-learned is implied).
     let plan = shot::plan(&loaded, None, Some(&bus), arm_window)?;
     let opts = shot::run_options(&args.shot, &out_dir, true, shot::OVERRUN_ABORT_DEMO)?;
+    shot::calibration_gate(&loaded, &opts)?;
     let mut term = Terminal::new(args.shot.json, Some(opts.abort_flag.clone()));
     let (result, mock_end) = if args.real_time {
         let mut mock = MockThread::start(&bus, args.seed)?;

@@ -1,5 +1,7 @@
-//! `sledctl log info|list|export`: the recorded tests, one record's contents, a channel to CSV.
-//! What is printed is `sled_record::describe`'s; here are the arguments and the files.
+//! `sledctl log info|list|index|export`: the recorded tests, one record's contents, the
+//! catalog, a channel to CSV. What is printed is `sled_record::describe`'s; the catalog is
+//! `sled_catalog`'s (`<dir>/catalog.sqlite`, kept in step with the records by `log list`);
+//! here are the arguments and the files.
 //!
 //! Works on complete, aborted and truncated records alike (a crash leaves a
 //! `<test-id>.mcap.partial` file, which is all the lab has of that shot).
@@ -8,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use sled_record::{Record, describe};
+use sled_record::{Listing, Record, describe};
 
 use super::common;
 
@@ -29,7 +31,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// One line per recorded test: id, date, pulse, seat, outcome, peak values.
+    /// One line per recorded test: id, date, pulse, seat, outcome, peak values; from the
+    /// catalog, which is brought up to date with the records first.
     List {
         /// The directory of records.
         #[arg(default_value = "logs")]
@@ -37,6 +40,32 @@ enum Command {
         /// Print one JSON array instead of text.
         #[arg(long)]
         json: bool,
+        /// Only this seat (as recorded, e.g. `B`).
+        #[arg(long)]
+        seat: Option<String>,
+        /// Only this pulse (`fig17:3`).
+        #[arg(long)]
+        pulse: Option<String>,
+        /// Only records started on or after this day (UTC, `2026-01-01`).
+        #[arg(long, value_name = "YYYY-MM-DD")]
+        since: Option<String>,
+        /// Only this outcome: completed, aborted or truncated.
+        #[arg(long, value_parser = ["completed", "aborted", "truncated"])]
+        outcome: Option<String>,
+        /// A comparison on a peak, `[KIND:]CHANNEL OP VALUE UNIT` (`belt_load > 5000 lbf`,
+        /// `sim.lockstep:belt_load <= 22 kN`, `|pelvis_accel_x| > 20 g`); repeat for more.
+        #[arg(long = "where", value_name = "CONDITION")]
+        conditions: Vec<String>,
+    },
+    /// The catalog of a directory of records: bring it up to date, or `--rebuild` it from
+    /// the records (the MCAP files are the source of truth).
+    Index {
+        /// The directory of records.
+        #[arg(default_value = "logs")]
+        dir: PathBuf,
+        /// Forget everything and index every record again.
+        #[arg(long)]
+        rebuild: bool,
     },
     /// One channel as CSV: `time_s,value [unit]`, time in s from the record's time origin.
     Export {
@@ -55,7 +84,30 @@ enum Command {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     match args.command {
         Command::Info { log, json } => info(&log, json),
-        Command::List { dir, json } => list(&dir, json),
+        Command::List {
+            dir,
+            json,
+            seat,
+            pulse,
+            since,
+            outcome,
+            conditions,
+        } => {
+            let mut filter = sled_catalog::Filter {
+                seat,
+                pulse,
+                outcome,
+                ..Default::default()
+            };
+            if let Some(d) = since {
+                filter = filter.since(&d)?;
+            }
+            for c in &conditions {
+                filter.peaks.push(sled_catalog::parse_condition(c)?);
+            }
+            list(&dir, json, &filter)
+        }
+        Command::Index { dir, rebuild } => index(&dir, rebuild),
         Command::Export { log, channel, csv } => export(&log, &channel, &csv),
     }
 }
@@ -71,14 +123,92 @@ fn info(path: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn list(dir: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
-    let entries = sled_record::list_dir(dir)?;
+fn open_catalog(dir: &Path) -> anyhow::Result<sled_catalog::Catalog<sled_catalog::SqliteStore>> {
+    if !dir.is_dir() {
+        anyhow::bail!("{}: no such directory of records", dir.display());
+    }
+    Ok(sled_catalog::Catalog::open_sqlite(dir)?)
+}
+
+/// A catalog row as `sled_record::describe` lists it.
+fn listing(r: &sled_catalog::Row) -> Listing {
+    let ending = match r.outcome.as_str() {
+        "completed" => sled_record::Ending::Completed,
+        "aborted" => sled_record::Ending::Aborted {
+            reason: r.reason.clone(),
+        },
+        _ => sled_record::Ending::Truncated,
+    };
+    Listing {
+        path: PathBuf::from(&r.path),
+        test_id: r.test_id.clone(),
+        started_utc: r.started_utc.clone(),
+        rig: r.rig.clone(),
+        pulse: r.pulse.clone(),
+        seat: r.seat.clone(),
+        ending,
+        file_bytes: r.file_bytes,
+        lost_messages: r.lost_messages,
+        peaks: r
+            .peaks
+            .iter()
+            .filter_map(|p| {
+                Some(sled_record::Peak {
+                    channel: p.channel.clone(),
+                    kind: sled_record::SignalKind::from_name(&p.kind)?,
+                    value: p.value,
+                    unit: p.unit.clone(),
+                    time_s: p.time_s,
+                })
+            })
+            .collect(),
+    }
+}
+
+fn list(dir: &Path, as_json: bool, filter: &sled_catalog::Filter) -> anyhow::Result<ExitCode> {
+    let mut cat = open_catalog(dir)?;
+    // Records written since the last look (or by a run that crashed before indexing).
+    let sync = cat.sync()?;
+    let rows = cat.list(filter)?;
+    let entries: Vec<sled_record::Result<Listing>> = rows.iter().map(|r| Ok(listing(r))).collect();
     if as_json {
-        let doc = describe::list_json(&entries);
+        let mut doc = describe::list_json(&entries);
+        for (v, r) in doc.iter_mut().zip(&rows) {
+            if let Some(obj) = v.as_object_mut() {
+                obj.insert("dummy".into(), r.dummy.clone().into());
+                obj.insert("sensors".into(), serde_json::json!(r.sensors));
+                obj.insert("ratings".into(), serde_json::json!(r.ratings));
+            }
+        }
+        for (p, why) in &sync.unreadable {
+            doc.push(serde_json::json!({"error": format!("{}: {why}", p.display())}));
+        }
         common::print(&(serde_json::to_string_pretty(&doc)? + "\n"))?;
     } else {
-        common::print(&describe::list_text(dir, &entries))?;
+        let mut text = describe::list_text(dir, &entries);
+        for (p, why) in &sync.unreadable {
+            text.push_str(&format!("not listed: {}: {why}\n", p.display()));
+        }
+        common::print(&text)?;
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn index(dir: &Path, rebuild: bool) -> anyhow::Result<ExitCode> {
+    let mut cat = open_catalog(dir)?;
+    let r = if rebuild { cat.rebuild()? } else { cat.sync()? };
+    for (p, why) in &r.unreadable {
+        eprintln!("not indexed: {}: {why}", p.display());
+    }
+    common::print(&format!(
+        "{}: {} record(s) indexed, {} unchanged, {} forgotten, {} unreadable ({})\n",
+        dir.display(),
+        r.indexed,
+        r.unchanged,
+        r.removed,
+        r.unreadable.len(),
+        dir.join(sled_catalog::FILE_NAME).display()
+    ))?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -46,6 +46,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         arm_window,
     )?;
     let opts = shot::run_options(&args.shot, &out_dir, args.yes, shot::OVERRUN_ABORT_DEFAULT)?;
+    shot::calibration_gate(&loaded, &opts)?;
     let mut term = Terminal::new(args.shot.json, Some(opts.abort_flag.clone()));
     let result = sled_host::runner::run_shot(&plan, &opts, &mut term)?;
     let (code, _) = shot::finish(&result, &plan, &args.shot, &mut term)?;

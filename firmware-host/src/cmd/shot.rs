@@ -71,6 +71,10 @@ pub struct ShotOptions {
     #[arg(long, value_name = "N",
           value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub overrun_abort: Option<u32>,
+    /// Shoot although a sensor's calibration is past due, for this reason
+    /// (kept in the record, `sledctl log info` shows it).
+    #[arg(long, value_name = "REASON")]
+    pub calibration_override: Option<String>,
 }
 
 impl ShotOptions {
@@ -131,9 +135,40 @@ pub fn run_options(
         abort_flag: abort,
         reset_faults: o.reset_faults,
         overrun_abort_streak: o.overrun_abort.unwrap_or(overrun_default),
+        calibration_override: o.calibration_override.clone(),
         software: crate::cmd::version::software(),
         ..RunOptions::default()
     })
+}
+
+/// The sensors' calibrations on the shot's day (`opts.today`): each warning
+/// on stderr, and an error naming every expired sensor unless overridden, so
+/// a refused shot touches nothing (the supervisor refuses to arm on the same
+/// rule).
+pub fn calibration_gate(loaded: &Loaded, opts: &RunOptions) -> Result<()> {
+    if let Some(r) = &opts.calibration_override
+        && r.trim().is_empty()
+    {
+        anyhow::bail!("--calibration-override needs a reason (it goes into the record)");
+    }
+    let check = sled_host::setup::calibrations(
+        &loaded.rig,
+        opts.today,
+        opts.calibration_override.as_deref(),
+    );
+    for w in &check.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(sled_host::setup::refuse_expired(&loaded.rig, &check)?)
+}
+
+/// Adds a finished record to its directory's catalog. A failure only warns: the
+/// record is the source of truth and the next `log list` indexes it.
+pub fn index_record(record: &Path) {
+    let dir = record.parent().unwrap_or(Path::new("."));
+    if let Err(e) = sled_catalog::Catalog::open_sqlite(dir).and_then(|mut c| c.index(record)) {
+        eprintln!("warning: the record is not in the catalog yet ({e}); `sledctl log list` adds it");
+    }
 }
 
 /// `abort` typed on stdin (a line) aborts the shot, like Ctrl-C.
@@ -329,6 +364,9 @@ pub fn finish(
     opts: &ShotOptions,
     obs: &mut Terminal,
 ) -> Result<(ExitCode, Option<PathBuf>)> {
+    if let Some(rec) = &r.record {
+        index_record(rec);
+    }
     let (report, report_error) = match (&r.record, opts.no_report) {
         (Some(rec), false) => {
             obs.line("  · writing the report");

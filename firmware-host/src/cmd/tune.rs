@@ -61,6 +61,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         })?;
     }
     let mut opts = shot::run_options(&args.shot, &out_dir, true, shot::OVERRUN_ABORT_DEFAULT)?;
+    shot::calibration_gate(&loaded, &opts)?;
     let mut term = Terminal::new(args.shot.json, Some(opts.abort_flag.clone()));
     term.plan(&first);
     if !args.yes && !term.confirm(&first) {

@@ -26,6 +26,8 @@
 //!             (also the default there). See crate::key.
 //! [record]    fallback_dir (absolute or `~/...`): where a record goes whole when
 //!             writing it to its own directory fails (default: the user's state directory)
+//! [sensors]   file: the rig's sensor file (relative to the rig file; see
+//!             crate::sensor), which every DAQ channel's `sensor` names
 //! [mock]      the mock rig's own section (crate::mock)
 //! ```
 //!
@@ -249,6 +251,11 @@ pub struct RigConfig {
     pub key: KeySource,
     /// Recording settings.
     pub record: RecordSection,
+    /// `[sensors] file` as written (relative to the rig file), when given.
+    pub sensor_file: Option<String>,
+    /// The sensors of that file, once [`crate::sensor::resolve`]d against the
+    /// channels (empty before, and for a rig without a sensor file).
+    pub sensors: Vec<crate::sensor::Sensor>,
 }
 
 impl RigConfig {
@@ -285,6 +292,22 @@ impl RigConfig {
     /// The node of a kind (the first, for DAQ nodes).
     pub fn node_of_kind(&self, kind: NodeKind) -> Option<&NodeConfig> {
         self.nodes.iter().find(|n| n.kind == kind)
+    }
+
+    /// Every channel's sensor, in channel order (channels without one are
+    /// left out).
+    pub fn used_sensors(&self) -> Vec<crate::sensor::UsedSensor> {
+        self.channels
+            .iter()
+            .filter_map(|c| {
+                let serial = c.sensor.as_ref()?;
+                let sensor = self.sensors.iter().find(|s| &s.serial == serial)?;
+                Some(crate::sensor::UsedSensor {
+                    channel: c.name.clone(),
+                    sensor: sensor.clone(),
+                })
+            })
+            .collect()
     }
 
     /// A channel by name.

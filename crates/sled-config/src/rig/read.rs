@@ -572,6 +572,11 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
     let key = parse_security(root.opt_table(ctx, "security"), ctx, vbus, root_span);
     let record_table = root.opt_table(ctx, "record");
     let record = parse_record(record_table, ctx);
+    let sensor_file = root.opt_table(ctx, "sensors").and_then(|mut t| {
+        let f = t.string(ctx, "file");
+        t.finish(ctx);
+        f.map(|f| f.value)
+    });
     root.finish(ctx);
     if !node_ok || !channels_ok {
         return None;
@@ -588,5 +593,7 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         mock: if ctx.has_errors() { None } else { mock },
         key: key?,
         record,
+        sensor_file,
+        sensors: Vec::new(),
     })
 }

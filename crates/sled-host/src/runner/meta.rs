@@ -283,6 +283,9 @@ pub(super) fn write_metadata(
         ),
     );
     rec.add_metadata(shot::META_SCENARIO, sc)?;
+    // The shot's sensors and their calibrations (crate::setup).
+    let check = crate::setup::calibrations(rig, opts.today, opts.calibration_override.as_deref());
+    rec.add_metadata_from(shot::META_SENSORS, &crate::setup::sensors_meta(rig, &check))?;
 
     rec.attach(
         shot::ATTACH_RIG,

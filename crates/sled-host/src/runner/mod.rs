@@ -714,7 +714,14 @@ impl<'p> Shot<'p> {
                 }
                 let signals: Vec<Signal> = chans
                     .iter()
-                    .map(|i| daq_signal(&map.channels[*i].config, zeros[*i], &d.name))
+                    .map(|i| {
+                        let c = &map.channels[*i].config;
+                        crate::setup::with_sensor(
+                            daq_signal(c, zeros[*i], &d.name),
+                            &self.plan.req.rig,
+                            &c.name,
+                        )
+                    })
                     .collect();
                 groups.push(Some(rec.add_group(
                     SignalKind::Measured,

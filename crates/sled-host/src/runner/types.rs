@@ -33,6 +33,10 @@ pub struct RunOptions {
     pub software: String,
     /// Consecutive control-loop overruns that abort a shot.
     pub overrun_abort_streak: u32,
+    /// The day the sensors' calibrations are judged on (default: today, UTC).
+    pub today: sled_time::Date,
+    /// The operator's reason to shoot with an expired sensor calibration (recorded).
+    pub calibration_override: Option<String>,
 }
 
 impl Default for RunOptions {
@@ -52,6 +56,8 @@ impl Default for RunOptions {
             reset_faults: false,
             software: format!("sled-host {}", env!("CARGO_PKG_VERSION")),
             overrun_abort_streak: 5,
+            today: sled_time::today_utc(),
+            calibration_override: None,
         }
     }
 }

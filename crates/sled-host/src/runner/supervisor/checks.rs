@@ -190,6 +190,15 @@ impl Supervisor<'_> {
                 }
             }
         }
+        // Sensors past their calibration due date (sled_control::calibration).
+        b.extend(
+            crate::setup::calibrations(
+                &self.plan.req.rig,
+                self.opts.today,
+                self.opts.calibration_override.as_deref(),
+            )
+            .blockers(),
+        );
         b
     }
 }
