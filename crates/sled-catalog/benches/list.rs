@@ -65,9 +65,10 @@ fn bench(c: &mut Criterion) {
     .since("2026-01-01")
     .unwrap();
     assert!(!cat.list(&filter).unwrap().is_empty());
-    c.bench_function("log list: 1000 records, seat+pulse+since+outcome+where", |b| {
-        b.iter(|| cat.list(&filter).unwrap())
-    });
+    c.bench_function(
+        "log list: 1000 records, seat+pulse+since+outcome+where",
+        |b| b.iter(|| cat.list(&filter).unwrap()),
+    );
     c.bench_function("log list: 1000 records, all", |b| {
         b.iter(|| cat.list(&Filter::default()).unwrap())
     });

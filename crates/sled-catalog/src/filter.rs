@@ -88,10 +88,14 @@ pub fn parse_condition(text: &str) -> Result<PeakCondition> {
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.' || c == '/')
     };
     if !word(channel) || !word(kind) {
-        return Err(bad("expected a peak name before the comparison, e.g. `belt_load` or `sim.lockstep:belt_load`"));
+        return Err(bad(
+            "expected a peak name before the comparison, e.g. `belt_load` or `sim.lockstep:belt_load`",
+        ));
     }
     if rhs.is_empty() {
-        return Err(bad("expected a value with its unit after the comparison, e.g. `5000 lbf`"));
+        return Err(bad(
+            "expected a value with its unit after the comparison, e.g. `5000 lbf`",
+        ));
     }
     let q = sled_units::Quantity::parse(rhs).map_err(|e| bad(&format!("`{rhs}`: {e}")))?;
     if !q.value_si().is_finite() {
@@ -115,10 +119,16 @@ mod tests {
     #[test]
     fn conditions_parse_with_units() {
         let c = parse_condition("belt_load > 5000 lbf").unwrap();
-        assert_eq!((c.kind.as_str(), c.channel.as_str(), c.op), ("measured", "belt_load", ">"));
+        assert_eq!(
+            (c.kind.as_str(), c.channel.as_str(), c.op),
+            ("measured", "belt_load", ">")
+        );
         assert!((c.value_si - 5000.0 * 4.448_221_615_260_5).abs() < 1e-6);
         let c = parse_condition("sim.lockstep:belt_load<=22 kN").unwrap();
-        assert_eq!((c.kind.as_str(), c.op, c.value_si), ("sim.lockstep", "<=", 22_000.0));
+        assert_eq!(
+            (c.kind.as_str(), c.op, c.value_si),
+            ("sim.lockstep", "<=", 22_000.0)
+        );
         let c = parse_condition("|pelvis_accel_x| >= 20 g").unwrap();
         assert!(c.magnitude && c.op == ">=");
     }

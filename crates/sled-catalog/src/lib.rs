@@ -146,10 +146,7 @@ impl<S: Store> Catalog<S> {
                     continue;
                 }
             };
-            if known
-                .iter()
-                .any(|(p, b, m)| *p == key && (*b, *m) == stamp)
-            {
+            if known.iter().any(|(p, b, m)| *p == key && (*b, *m) == stamp) {
                 report.unchanged += 1;
                 continue;
             }

@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::{Connection, params, params_from_iter};
 
+use crate::Store;
 use crate::error::{CatalogError, Result};
 use crate::filter::Filter;
 use crate::row::{PeakRow, Row};
-use crate::Store;
 
 /// Bumped when the tables change: an older catalog is rebuilt from the files.
 const SCHEMA_VERSION: i64 = 1;
@@ -73,7 +73,8 @@ impl SqliteStore {
             conn.execute_batch("DROP TABLE IF EXISTS peaks; DROP TABLE IF EXISTS records;")
                 .map_err(db("dropping an old schema"))?;
         }
-        conn.execute_batch(SCHEMA).map_err(db("creating the tables"))?;
+        conn.execute_batch(SCHEMA)
+            .map_err(db("creating the tables"))?;
         conn.execute_batch(&format!(
             "PRAGMA user_version = {SCHEMA_VERSION}; PRAGMA foreign_keys = ON;"
         ))
@@ -103,7 +104,10 @@ impl SqliteStore {
                 source,
             }
         };
-        let tx = self.conn.transaction().map_err(db("starting a transaction"))?;
+        let tx = self
+            .conn
+            .transaction()
+            .map_err(db("starting a transaction"))?;
         for r in rows {
             upsert_in(&tx, r).map_err(db("writing a record's row"))?;
         }
@@ -139,7 +143,9 @@ fn upsert_in(conn: &Connection, r: &Row) -> rusqlite::Result<()> {
     )?;
     for p in &r.peaks {
         let si = p.value_si.is_finite().then_some(p.value_si);
-        ins.execute(params![r.path, p.kind, p.channel, p.value, p.unit, si, p.time_s])?;
+        ins.execute(params![
+            r.path, p.kind, p.channel, p.value, p.unit, si, p.time_s
+        ])?;
     }
     Ok(())
 }
@@ -152,7 +158,11 @@ impl Store for SqliteStore {
             .map_err(self.err("listing the records"))?;
         let rows = st
             .query_map([], |r| {
-                Ok((r.get::<_, String>(0)?, r.get::<_, i64>(1)? as u64, r.get(2)?))
+                Ok((
+                    r.get::<_, String>(0)?,
+                    r.get::<_, i64>(1)? as u64,
+                    r.get(2)?,
+                ))
             })
             .and_then(Iterator::collect)
             .map_err(self.err("listing the records"))?;
@@ -196,7 +206,11 @@ impl Store for SqliteStore {
         text(&mut sql, "date", ">=", &f.since);
         text(&mut sql, "outcome", "=", &f.outcome);
         for c in &f.peaks {
-            let value = if c.magnitude { "abs(p.value_si)" } else { "p.value_si" };
+            let value = if c.magnitude {
+                "abs(p.value_si)"
+            } else {
+                "p.value_si"
+            };
             sql.push_str(&format!(
                 " AND EXISTS (SELECT 1 FROM peaks p WHERE p.path = r.path AND p.channel = ? AND p.kind = ? AND {value} {} ?)",
                 c.op

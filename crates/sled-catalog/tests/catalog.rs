@@ -63,7 +63,10 @@ fn records_are_indexed_filtered_kept_in_step_and_rebuilt() {
     assert_eq!(ids(&all), ["t1", "t2", "t3"]);
     assert_eq!(all[2].outcome, "aborted");
     assert_eq!(all[0].peaks.len(), 2);
-    assert_eq!(all[0].ratings.get("pulse").map(String::as_str), Some("pass"));
+    assert_eq!(
+        all[0].ratings.get("pulse").map(String::as_str),
+        Some("pass")
+    );
 
     let seat_b = Filter {
         seat: Some("B".into()),
@@ -79,10 +82,24 @@ fn records_are_indexed_filtered_kept_in_step_and_rebuilt() {
         peaks: vec![parse_condition(text).unwrap()],
         ..Filter::default()
     };
-    assert_eq!(ids(&cat.list(&over("belt_load > 5000 lbf")).unwrap()), ["t2", "t3"]);
-    assert_eq!(ids(&cat.list(&over("belt_load > 22.24 kN")).unwrap()), ["t2", "t3"]);
-    assert_eq!(ids(&cat.list(&over("sim.lockstep:belt_load > 5600 lbf")).unwrap()), ["t2", "t3"]);
-    assert_eq!(ids(&cat.list(&over("belt_load <= 4800 lbf")).unwrap()), ["t1"]);
+    assert_eq!(
+        ids(&cat.list(&over("belt_load > 5000 lbf")).unwrap()),
+        ["t2", "t3"]
+    );
+    assert_eq!(
+        ids(&cat.list(&over("belt_load > 22.24 kN")).unwrap()),
+        ["t2", "t3"]
+    );
+    assert_eq!(
+        ids(&cat
+            .list(&over("sim.lockstep:belt_load > 5600 lbf"))
+            .unwrap()),
+        ["t2", "t3"]
+    );
+    assert_eq!(
+        ids(&cat.list(&over("belt_load <= 4800 lbf")).unwrap()),
+        ["t1"]
+    );
     // Unknown peaks and wrong dimensions are refused, naming what there is.
     let e = cat.list(&over("lap_load > 5 kN")).unwrap_err();
     assert!(matches!(e, CatalogError::UnknownPeak { .. }), "{e}");
@@ -98,7 +115,10 @@ fn records_are_indexed_filtered_kept_in_step_and_rebuilt() {
     write(dir, "t4", "C", "fig17:3", 3000.0, false);
     let r = cat.sync().unwrap();
     assert_eq!((r.indexed, r.removed, r.unchanged), (1, 1, 2));
-    assert_eq!(ids(&cat.list(&Filter::default()).unwrap()), ["t1", "t2", "t4"]);
+    assert_eq!(
+        ids(&cat.list(&Filter::default()).unwrap()),
+        ["t1", "t2", "t4"]
+    );
     // A file that is not a record is reported, not indexed.
     std::fs::write(dir.join("junk.mcap"), b"not a record").unwrap();
     let r = cat.sync().unwrap();
@@ -112,5 +132,8 @@ fn records_are_indexed_filtered_kept_in_step_and_rebuilt() {
     assert!(cat.list(&Filter::default()).unwrap().is_empty());
     let r = cat.rebuild().unwrap();
     assert_eq!(r.indexed, 3);
-    assert_eq!(ids(&cat.list(&over("belt_load > 5000 lbf")).unwrap()), ["t2"]);
+    assert_eq!(
+        ids(&cat.list(&over("belt_load > 5000 lbf")).unwrap()),
+        ["t2"]
+    );
 }

@@ -161,7 +161,9 @@ fn read_date(t: &mut Table<'_, '_>, ctx: &mut Ctx<'_>, key: &'static str) -> Opt
     let parsed = match v.get_ref() {
         DeValue::String(s) => Date::parse(s),
         DeValue::Datetime(dt) => match (dt.date, dt.time, dt.offset) {
-            (Some(d), None, None) => Date::new(i32::from(d.year), u32::from(d.month), u32::from(d.day)),
+            (Some(d), None, None) => {
+                Date::new(i32::from(d.year), u32::from(d.month), u32::from(d.day))
+            }
             _ => None,
         },
         _ => None,
@@ -190,7 +192,10 @@ fn parse_sensor(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<(Sensor, Loca
                 .unwrap_or_default();
             let exp = Expected::described(
                 Dimension::VOLTAGE / dim,
-                format!("a sensitivity in volts per {} (e.g. `0.2 mV/{unit}`)", dim.describe()),
+                format!(
+                    "a sensitivity in volts per {} (e.g. `0.2 mV/{unit}`)",
+                    dim.describe()
+                ),
                 format!("mV/{unit}"),
             );
             let sens = t.quantity(ctx, "sensitivity", &exp);
@@ -231,7 +236,10 @@ fn parse_sensor(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<(Sensor, Loca
         ctx.error(
             &x.span,
             &t.field("excitation"),
-            format!("{} V is not an excitation: expected more than 0 V and at most 50 V", x.value),
+            format!(
+                "{} V is not an excitation: expected more than 0 V and at most 50 V",
+                x.value
+            ),
         );
     }
     let polarity = t.choice(ctx, "polarity", &["positive", "negative"]);
@@ -250,7 +258,11 @@ fn parse_sensor(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<(Sensor, Loca
         );
     }
     let certificate = t.string(ctx, "certificate");
-    for (key, v) in [("serial", &serial), ("model", &model), ("certificate", &certificate)] {
+    for (key, v) in [
+        ("serial", &serial),
+        ("model", &model),
+        ("certificate", &certificate),
+    ] {
         if let Some(v) = v
             && v.value.trim().is_empty()
         {
@@ -316,7 +328,13 @@ fn channel_spans(src: &Source) -> Vec<(usize, usize, usize)> {
     let mut root = Table::root(&doc);
     root.array_of_tables(&mut ctx, "channel")
         .into_iter()
-        .map(|t| (t.peek_span("sensor").start, t.peek_span("sensitivity").start, t.span().start))
+        .map(|t| {
+            (
+                t.peek_span("sensor").start,
+                t.peek_span("sensitivity").start,
+                t.span().start,
+            )
+        })
         .collect()
 }
 
@@ -351,7 +369,8 @@ pub fn resolve(
             continue;
         };
         let Some(s) = sensors.get(serial) else {
-            let mut serials: Vec<&str> = sensors.sensors.iter().map(|s| s.serial.as_str()).collect();
+            let mut serials: Vec<&str> =
+                sensors.sensors.iter().map(|s| s.serial.as_str()).collect();
             serials.sort_unstable();
             at(
                 sensor_pos,
@@ -367,7 +386,9 @@ pub fn resolve(
             at(
                 sensor_pos,
                 format!("channel[{i}].sensor"),
-                format!("sensor `{serial}` is already on channel `{other}`: one sensor measures one channel"),
+                format!(
+                    "sensor `{serial}` is already on channel `{other}`: one sensor measures one channel"
+                ),
             );
         }
         if s.kind.dimension() != c.dimension {
@@ -399,10 +420,18 @@ pub fn resolve(
         if let Some(cal) = &c.calibration {
             // The DAQ's scaling must be the certificate's: a mismatch is a
             // wrong sensor on the input or a mistyped sensitivity.
-            let signed = if s.inverted { -s.sensitivity_v_per_si } else { s.sensitivity_v_per_si };
+            let signed = if s.inverted {
+                -s.sensitivity_v_per_si
+            } else {
+                s.sensitivity_v_per_si
+            };
             let channel_v_per_si = cal.sensitivity_v_per_unit / scale;
             if (channel_v_per_si - signed).abs() > 1e-6 * signed.abs() {
-                let polarity = if s.inverted { " (negative polarity)" } else { "" };
+                let polarity = if s.inverted {
+                    " (negative polarity)"
+                } else {
+                    ""
+                };
                 at(
                     sens_pos,
                     format!("channel[{i}].sensitivity"),
@@ -496,7 +525,9 @@ certificate = "CAL-1"
             .replace("\"10 V\"", "\"10\"")
             .replace("certificate = \"CAL-1\"", "certficate = \"CAL-1\"");
         let bad = format!("{bad}{}", ONE.replace("model = \"Interface 1210AF\"\n", ""));
-        let e = crate::parse_sensors("s.toml", &bad).unwrap_err().to_string();
+        let e = crate::parse_sensors("s.toml", &bad)
+            .unwrap_err()
+            .to_string();
         for want in [
             "s.toml:6:15: sensor[0].sensitivity: ",
             "s.toml:7:14: sensor[0].excitation: ",
@@ -508,17 +539,30 @@ certificate = "CAL-1"
             assert!(e.contains(want), "missing {want:?} in:\n{e}");
         }
         let dup = format!("{ONE}{ONE}");
-        let e = crate::parse_sensors("s.toml", &dup).unwrap_err().to_string();
-        assert!(e.contains("s.toml:14:10: sensor[1].serial: serial `LC-1` is already used by sensor[0]"), "{e}");
+        let e = crate::parse_sensors("s.toml", &dup)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(
+                "s.toml:14:10: sensor[1].serial: serial `LC-1` is already used by sensor[0]"
+            ),
+            "{e}"
+        );
         let e = crate::parse_sensors("s.toml", &ONE.replace("2027-07-01", "\"next July\""))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("sensor[0].due: expected a calendar date YYYY-MM-DD"), "{e}");
+        assert!(
+            e.contains("sensor[0].due: expected a calendar date YYYY-MM-DD"),
+            "{e}"
+        );
     }
 
     #[test]
     fn paths_are_relative_to_the_rig_file() {
-        assert_eq!(relative_to("rig-config/rigs/mock.toml", "../sensors/mock.toml"), "rig-config/sensors/mock.toml");
+        assert_eq!(
+            relative_to("rig-config/rigs/mock.toml", "../sensors/mock.toml"),
+            "rig-config/sensors/mock.toml"
+        );
         assert_eq!(relative_to("mock.toml", "s.toml"), "s.toml");
         assert_eq!(relative_to("/a/b.toml", "/x/s.toml"), "/x/s.toml");
         assert_eq!(relative_to("a/b.toml", "./c/s.toml"), "a/c/s.toml");

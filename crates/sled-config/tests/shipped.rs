@@ -25,11 +25,28 @@ fn every_shipped_file_checks_clean() {
             FileKind::Rig
         } else if path.contains("/seats/") {
             FileKind::Seat
+        } else if path.contains("/sensors/") {
+            FileKind::Sensors
         } else {
             FileKind::Test
         };
         assert_eq!(kind, want, "{path}");
     }
+}
+
+#[test]
+fn the_mock_rigs_channels_name_their_sensors() {
+    let rig = builtin::mock_rig().unwrap();
+    let used = rig.used_sensors();
+    // Every DAQ input has its sensor; the sled node's signals have none.
+    assert_eq!(used.len(), 9);
+    let belt = used.iter().find(|u| u.channel == "belt_load").unwrap();
+    assert_eq!(belt.sensor.serial, "BLT-7731");
+    assert_eq!(belt.sensor.calibrated.to_string(), "2026-10-15");
+    // The file-based load reads the same sensor file.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let loaded = sled_config::load::load_rig(&root.join("rig-config/rigs/mock.toml")).unwrap();
+    assert_eq!(loaded.used_sensors().len(), 9);
 }
 
 #[test]
@@ -40,7 +57,7 @@ fn embedded_files_are_the_repository_files() {
         assert_eq!(&on_disk, text, "{path}");
     }
     // and every file under rig-config/ (except the DBC) is shipped
-    for dir in ["rigs", "seats", "pulses", "tests"] {
+    for dir in ["rigs", "seats", "pulses", "tests", "sensors"] {
         for e in std::fs::read_dir(root.join("rig-config").join(dir)).unwrap() {
             let name = format!(
                 "rig-config/{dir}/{}",

@@ -225,7 +225,10 @@ mod tests {
             Some(" recal booked, QA approved "),
         );
         assert!(c.blockers().is_empty());
-        assert_eq!(c.override_reason.as_deref(), Some("recal booked, QA approved"));
+        assert_eq!(
+            c.override_reason.as_deref(),
+            Some("recal booked, QA approved")
+        );
         assert!(c.warnings[0].contains("20 days ago") && c.warnings[0].contains("OVERRIDDEN"));
         assert!(c.warnings[1].contains("seat_x names no sensor"));
         // A blank reason is no override.

@@ -293,13 +293,24 @@ pub fn refuse_expired(rig: &RigConfig, check: &CalibrationCheck) -> Result<()> {
 /// A recorded signal with its channel's sensor (serial, sensitivity,
 /// calibration date) in its metadata, for exports that are per channel
 /// (ISO-MME); unchanged when the channel names no sensor.
-pub fn with_sensor(signal: sled_record::Signal, rig: &RigConfig, channel: &str) -> sled_record::Signal {
+pub fn with_sensor(
+    signal: sled_record::Signal,
+    rig: &RigConfig,
+    channel: &str,
+) -> sled_record::Signal {
     use sled_record::shot;
-    match rig.used_sensors().into_iter().find(|u| u.channel == channel) {
+    match rig
+        .used_sensors()
+        .into_iter()
+        .find(|u| u.channel == channel)
+    {
         Some(u) => signal
             .with(shot::SIGNAL_META_SENSOR_SERIAL, u.sensor.serial)
             .with(shot::SIGNAL_META_SENSOR_SENSITIVITY, u.sensor.sensitivity)
-            .with(shot::SIGNAL_META_CALIBRATION_DATE, u.sensor.calibrated.to_string()),
+            .with(
+                shot::SIGNAL_META_CALIBRATION_DATE,
+                u.sensor.calibrated.to_string(),
+            ),
         None => signal,
     }
 }
@@ -313,10 +324,7 @@ pub fn sensors_meta(rig: &RigConfig, check: &CalibrationCheck) -> SensorsMeta {
         sensors: used
             .into_iter()
             .map(|u| {
-                let standing = check
-                    .sensors
-                    .iter()
-                    .find(|s| s.sensor.channel == u.channel);
+                let standing = check.sensors.iter().find(|s| s.sensor.channel == u.channel);
                 let s = u.sensor;
                 SensorEntry {
                     channel: u.channel,
@@ -380,12 +388,24 @@ mod tests {
         let rig = rig(Path::new("mock")).unwrap();
         let c = calibrations(&rig, day("2026-12-20"), None);
         assert_eq!(c.sensors.len(), 9);
-        assert!(c.blockers().is_empty() && c.warnings.is_empty(), "{:?}", c.warnings);
+        assert!(
+            c.blockers().is_empty() && c.warnings.is_empty(),
+            "{:?}",
+            c.warnings
+        );
         assert!(refuse_expired(&rig, &c).is_ok());
         let meta = sensors_meta(&rig, &c);
-        let belt = meta.sensors.iter().find(|s| s.channel == "belt_load").unwrap();
+        let belt = meta
+            .sensors
+            .iter()
+            .find(|s| s.channel == "belt_load")
+            .unwrap();
         assert_eq!(
-            (belt.serial.as_str(), belt.sensitivity.as_str(), belt.calibrated.as_str()),
+            (
+                belt.serial.as_str(),
+                belt.sensitivity.as_str(),
+                belt.calibrated.as_str()
+            ),
             ("BLT-7731", "0.25 mV/lbf", "2026-10-15")
         );
     }
@@ -400,7 +420,10 @@ mod tests {
             e.contains("refusing to arm: sensor BLT-7731 on belt_load: calibration was due 2027-10-15 (1 day ago, certificate CAL-2026-1015-07)"),
             "{e}"
         );
-        assert!(e.contains("BLT-7732 on harness_load") && e.contains("--calibration-override"), "{e}");
+        assert!(
+            e.contains("BLT-7732 on harness_load") && e.contains("--calibration-override"),
+            "{e}"
+        );
         // The accelerometers (due 2027-09-01) too; the seat cells (2027-11-02) only warn.
         assert_eq!(c.blockers().len(), 2 + 4);
         assert_eq!(c.warnings.len(), 3, "{:?}", c.warnings);
@@ -408,8 +431,15 @@ mod tests {
         let c = calibrations(&rig, day("2027-10-16"), Some("recalibration booked; QA ok"));
         assert!(refuse_expired(&rig, &c).is_ok());
         let meta = sensors_meta(&rig, &c);
-        assert_eq!(meta.override_reason.as_deref(), Some("recalibration booked; QA ok"));
-        assert!(meta.sensors.iter().any(|s| s.serial == "BLT-7731" && s.status == "expired" && s.days_to_due == -1));
+        assert_eq!(
+            meta.override_reason.as_deref(),
+            Some("recalibration booked; QA ok")
+        );
+        assert!(
+            meta.sensors
+                .iter()
+                .any(|s| s.serial == "BLT-7731" && s.status == "expired" && s.days_to_due == -1)
+        );
     }
 
     #[test]

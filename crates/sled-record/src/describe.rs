@@ -59,7 +59,11 @@ pub fn sensors_lines(rec: &Record) -> String {
         out,
         "\nsensors     calibrations judged on {} ({})",
         m.checked_on,
-        if m.sensor_file.is_empty() { "no sensor file" } else { &m.sensor_file }
+        if m.sensor_file.is_empty() {
+            "no sensor file"
+        } else {
+            &m.sensor_file
+        }
     );
     if !m.sensors.is_empty() {
         let _ = writeln!(

@@ -354,9 +354,21 @@ pub fn export_iso_mme(
         header(&mut text, "Transducer type", "NOVALUE");
         // The channel's sensor, from the rig's sensor file as recorded (signal metadata).
         let sensor = |key: &str| novalue(c.metadata.get(key).filter(|v| !v.is_empty()).cloned());
-        header(&mut text, "Transducer serial number", &sensor(layout::SIGNAL_META_SENSOR_SERIAL));
-        header(&mut text, "Transducer sensitivity", &sensor(layout::SIGNAL_META_SENSOR_SENSITIVITY));
-        header(&mut text, "Transducer calibration date", &sensor(layout::SIGNAL_META_CALIBRATION_DATE));
+        header(
+            &mut text,
+            "Transducer serial number",
+            &sensor(layout::SIGNAL_META_SENSOR_SERIAL),
+        );
+        header(
+            &mut text,
+            "Transducer sensitivity",
+            &sensor(layout::SIGNAL_META_SENSOR_SENSITIVITY),
+        );
+        header(
+            &mut text,
+            "Transducer calibration date",
+            &sensor(layout::SIGNAL_META_CALIBRATION_DATE),
+        );
         header(&mut text, "Unit", &unit);
         header(&mut text, "Reference system", "NOVALUE");
         header(&mut text, "Pre-filter type", "NOVALUE");

@@ -102,7 +102,10 @@ mod tests {
     #[test]
     fn days_round_trip_and_known_days() {
         assert_eq!(Date::parse("1970-01-01").unwrap().days_since_epoch(), 0);
-        assert_eq!(Date::parse("2000-03-01").unwrap().days_since_epoch(), 11_017);
+        assert_eq!(
+            Date::parse("2000-03-01").unwrap().days_since_epoch(),
+            11_017
+        );
         for days in [-800_000, -1, 0, 59, 60, 11_016, 20_807, 400_000] {
             let d = Date::from_days_since_epoch(days);
             assert_eq!(d.days_since_epoch(), days, "{d}");
@@ -110,12 +113,23 @@ mod tests {
         }
         let a = Date::parse("2026-12-20").unwrap();
         assert_eq!(a.days_until(Date::parse("2027-01-19").unwrap()), 30);
-        assert_eq!(Date::from_unix_ns(1_797_724_800_000_000_000).to_string(), "2026-12-20");
+        assert_eq!(
+            Date::from_unix_ns(1_797_724_800_000_000_000).to_string(),
+            "2026-12-20"
+        );
     }
 
     #[test]
     fn bad_dates_are_refused() {
-        for t in ["2026-02-29", "2026-13-01", "2026-1-01", "26-01-01", "2026-01-01x", "", "2026-00-10"] {
+        for t in [
+            "2026-02-29",
+            "2026-13-01",
+            "2026-1-01",
+            "26-01-01",
+            "2026-01-01x",
+            "",
+            "2026-00-10",
+        ] {
             assert_eq!(Date::parse(t), None, "{t}");
         }
         assert!(Date::parse("2024-02-29").is_some());

@@ -167,7 +167,9 @@ pub fn calibration_gate(loaded: &Loaded, opts: &RunOptions) -> Result<()> {
 pub fn index_record(record: &Path) {
     let dir = record.parent().unwrap_or(Path::new("."));
     if let Err(e) = sled_catalog::Catalog::open_sqlite(dir).and_then(|mut c| c.index(record)) {
-        eprintln!("warning: the record is not in the catalog yet ({e}); `sledctl log list` adds it");
+        eprintln!(
+            "warning: the record is not in the catalog yet ({e}); `sledctl log list` adds it"
+        );
     }
 }
 
