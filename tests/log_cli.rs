@@ -370,3 +370,82 @@ fn log_info_prints_the_missing_samples_the_record_keeps() {
     .unwrap();
     assert!(js["missing_samples"].is_null());
 }
+
+/// A finished record of seat `seat` whose measured belt load peaked at `belt_lbf`.
+fn shot(dir: &Path, id: &str, seat: &str, belt_lbf: f64) {
+    let rec = Recorder::create(dir, &spec(id, seat), options()).unwrap();
+    rec.set_summary(&RecordSummary {
+        peaks: vec![Peak {
+            channel: "belt_load".into(),
+            kind: SignalKind::Measured,
+            value: belt_lbf,
+            unit: "lbf".into(),
+            time_s: 0.1,
+        }],
+        ..RecordSummary::default()
+    })
+    .unwrap();
+    rec.finish(Outcome::Completed).unwrap();
+}
+
+#[test]
+fn log_list_filters_from_the_catalog_and_log_index_rebuilds_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    shot(d, "c1", "B", 4800.0);
+    shot(d, "c2", "B", 5300.0);
+    shot(d, "c3", "A", 6000.0);
+    let ds = d.to_str().unwrap();
+    let ids = |args: &[&str]| -> Vec<String> {
+        let mut all = vec!["log", "list", ds, "--json"];
+        all.extend_from_slice(args);
+        let js: serde_json::Value = serde_json::from_str(&stdout(&sledctl(&all))).unwrap();
+        js.as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v["test_id"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(ids(&[]), ["c1", "c2", "c3"]);
+    assert!(d.join("catalog.sqlite").exists());
+    assert_eq!(
+        ids(&[
+            "--seat",
+            "B",
+            "--pulse",
+            "fig17:3",
+            "--since",
+            "2026-01-01",
+            "--outcome",
+            "completed"
+        ]),
+        ["c1", "c2"]
+    );
+    assert_eq!(ids(&["--where", "belt_load > 5000 lbf"]), ["c2", "c3"]);
+    assert_eq!(
+        ids(&["--seat", "B", "--where", "belt_load > 23 kN"]),
+        ["c2"]
+    );
+    // A record written after the catalog: listed by the next `log list`.
+    shot(d, "c4", "B", 7000.0);
+    assert_eq!(ids(&["--where", "belt_load >= 7000 lbf"]), ["c4"]);
+    // Bad expressions and unknown peaks: a clear error, exit non-zero.
+    for (cond, want) in [
+        ("belt_load 5000 lbf", "expected `PEAK OP VALUE UNIT`"),
+        ("lap_belt > 5 kN", "no record has this peak"),
+        ("belt_load > 5 s", "force"),
+    ] {
+        let o = sledctl(&["log", "list", ds, "--where", cond]);
+        assert!(!o.status.success(), "{cond}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(want), "{cond}: {err}");
+    }
+    // The catalog is an index: removed, `log index --rebuild` makes it again from the files.
+    std::fs::remove_file(d.join("catalog.sqlite")).unwrap();
+    let out = stdout(&sledctl(&["log", "index", ds, "--rebuild"]));
+    assert!(out.contains("4 record(s) indexed"), "{out}");
+    assert_eq!(
+        ids(&["--where", "belt_load > 5000 lbf"]),
+        ["c2", "c3", "c4"]
+    );
+}

@@ -447,3 +447,98 @@ stated = ["haversine, 17 g, 170 ms, 44 ft/s"]
         stderr(&o)
     );
 }
+
+/// The mock rig in `dir` with its sensor file beside it, the belt cells' calibration due
+/// on `belt_due` (their calibration a year before).
+fn rig_with_sensors(dir: &Path, belt_due: &str) -> PathBuf {
+    let rig = std::fs::read_to_string(repo().join("rig-config/rigs/mock.toml"))
+        .unwrap()
+        .replace("file = \"../sensors/mock.toml\"", "file = \"sensors.toml\"");
+    let year: i32 = belt_due[..4].parse().unwrap();
+    let sensors = std::fs::read_to_string(repo().join("rig-config/sensors/mock.toml"))
+        .unwrap()
+        .replace(
+            "calibrated = 2026-10-15",
+            &format!("calibrated = {}{}", year - 1, &belt_due[4..]),
+        )
+        .replace("due = 2027-10-15", &format!("due = {belt_due}"));
+    std::fs::write(dir.join("sensors.toml"), sensors).unwrap();
+    let path = dir.join("rig.toml");
+    std::fs::write(&path, rig).unwrap();
+    path
+}
+
+#[test]
+fn a_shot_with_an_expired_sensor_calibration_is_refused_naming_the_sensor() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Due on 2026-01-01: past on any day these tests run (they were written on 2026-12-20).
+    let rig = rig_with_sensors(tmp.path(), "2026-01-01");
+    let out = sledctl(&["config", "check", rig.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let o = sledctl(&[
+        "run",
+        "--rig",
+        rig.to_str().unwrap(),
+        "--test",
+        "standard",
+        "--yes",
+        "--bus",
+        "vbus:calibration-refused",
+        "--out",
+        tmp.path().to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains(
+            "refusing to arm: sensor BLT-7731 on belt_load: calibration was due 2026-01-01"
+        ) && err.contains("BLT-7732 on harness_load")
+            && err.contains("--calibration-override"),
+        "{err}"
+    );
+    // Nothing was touched: no record.
+    assert!(
+        !std::fs::read_dir(tmp.path())
+            .unwrap()
+            .any(|e| { e.unwrap().file_name().to_string_lossy().contains(".mcap") })
+    );
+    // A blank reason is no override.
+    let o = sledctl(&[
+        "run",
+        "--rig",
+        rig.to_str().unwrap(),
+        "--test",
+        "standard",
+        "--yes",
+        "--bus",
+        "vbus:calibration-refused",
+        "--calibration-override",
+        " ",
+    ]);
+    assert!(
+        stderr(&o).contains("--calibration-override needs a reason"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn config_check_reads_the_sensor_file_a_rig_names() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rig = rig_with_sensors(tmp.path(), "2027-10-15");
+    std::fs::write(
+        tmp.path().join("sensors.toml"),
+        std::fs::read_to_string(tmp.path().join("sensors.toml"))
+            .unwrap()
+            .replace("serial = \"BLT-7731\"", "serial = \"BLT-0001\""),
+    )
+    .unwrap();
+    let o = sledctl(&["config", "check", rig.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let out = stdout(&o);
+    assert!(
+        out.contains("channel[6].sensor: no sensor `BLT-7731` in ")
+            && out.contains("sensors.toml: expected one of"),
+        "{out}"
+    );
+}

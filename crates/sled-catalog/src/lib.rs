@@ -54,7 +54,8 @@ pub struct SyncReport {
     pub removed: usize,
     /// Records left as they were.
     pub unchanged: usize,
-    /// Files that could not be read, with why (not indexed; listed again next time).
+    /// Files that could not be read, and why (a message naming the file; not
+    /// indexed, tried again next time).
     pub unreadable: Vec<(PathBuf, String)>,
 }
 
@@ -72,6 +73,15 @@ impl Catalog<SqliteStore> {
         Ok(Catalog {
             dir: dir.to_path_buf(),
             store,
+        })
+    }
+
+    /// A catalog of `dir` held in memory only (for a directory the catalog
+    /// file cannot be written to: a read-only archive).
+    pub fn in_memory(dir: &Path) -> Result<Self> {
+        Ok(Catalog {
+            dir: dir.to_path_buf(),
+            store: SqliteStore::open(Path::new(":memory:"))?,
         })
     }
 }
@@ -142,7 +152,8 @@ impl<S: Store> Catalog<S> {
             let stamp = match file_stamp(&f) {
                 Ok(s) => s,
                 Err(e) => {
-                    report.unreadable.push((f, e.to_string()));
+                    let why = format!("{}: {e}", f.display());
+                    report.unreadable.push((f, why));
                     continue;
                 }
             };

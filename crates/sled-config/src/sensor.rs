@@ -192,10 +192,7 @@ fn parse_sensor(mut t: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<(Sensor, Loca
                 .unwrap_or_default();
             let exp = Expected::described(
                 Dimension::VOLTAGE / dim,
-                format!(
-                    "a sensitivity in volts per {} (e.g. `0.2 mV/{unit}`)",
-                    dim.describe()
-                ),
+                format!("a sensitivity in volts per {unit} (e.g. `0.2 mV/{unit}`)"),
                 format!("mV/{unit}"),
             );
             let sens = t.quantity(ctx, "sensitivity", &exp);
@@ -396,7 +393,7 @@ pub fn resolve(
                 sensor_pos,
                 format!("channel[{i}].sensor"),
                 format!(
-                    "`{serial}` is a {} ({}), but channel `{}` is {} (`{}`)",
+                    "`{serial}` is of kind `{}` ({}), but channel `{}` is {} (`{}`)",
                     s.kind.name(),
                     s.kind.dimension().describe(),
                     c.name,
@@ -544,7 +541,7 @@ certificate = "CAL-1"
             .to_string();
         assert!(
             e.contains(
-                "s.toml:14:10: sensor[1].serial: serial `LC-1` is already used by sensor[0]"
+                "s.toml:15:10: sensor[1].serial: serial `LC-1` is already used by sensor[0]"
             ),
             "{e}"
         );

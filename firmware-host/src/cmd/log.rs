@@ -127,7 +127,14 @@ fn open_catalog(dir: &Path) -> anyhow::Result<sled_catalog::Catalog<sled_catalog
     if !dir.is_dir() {
         anyhow::bail!("{}: no such directory of records", dir.display());
     }
-    Ok(sled_catalog::Catalog::open_sqlite(dir)?)
+    match sled_catalog::Catalog::open_sqlite(dir) {
+        Ok(c) => Ok(c),
+        Err(e) => {
+            // A read-only archive is still listed, from a catalog in memory.
+            eprintln!("warning: {e:#}; listing from a catalog in memory");
+            Ok(sled_catalog::Catalog::in_memory(dir)?)
+        }
+    }
 }
 
 /// A catalog row as `sled_record::describe` lists it.
@@ -180,14 +187,14 @@ fn list(dir: &Path, as_json: bool, filter: &sled_catalog::Filter) -> anyhow::Res
                 obj.insert("ratings".into(), serde_json::json!(r.ratings));
             }
         }
-        for (p, why) in &sync.unreadable {
-            doc.push(serde_json::json!({"error": format!("{}: {why}", p.display())}));
+        for (_, why) in &sync.unreadable {
+            doc.push(serde_json::json!({ "error": why }));
         }
         common::print(&(serde_json::to_string_pretty(&doc)? + "\n"))?;
     } else {
         let mut text = describe::list_text(dir, &entries);
-        for (p, why) in &sync.unreadable {
-            text.push_str(&format!("not listed: {}: {why}\n", p.display()));
+        for (_, why) in &sync.unreadable {
+            text.push_str(&format!("not listed: {why}\n"));
         }
         common::print(&text)?;
     }
@@ -197,8 +204,8 @@ fn list(dir: &Path, as_json: bool, filter: &sled_catalog::Filter) -> anyhow::Res
 fn index(dir: &Path, rebuild: bool) -> anyhow::Result<ExitCode> {
     let mut cat = open_catalog(dir)?;
     let r = if rebuild { cat.rebuild()? } else { cat.sync()? };
-    for (p, why) in &r.unreadable {
-        eprintln!("not indexed: {}: {why}", p.display());
+    for (_, why) in &r.unreadable {
+        eprintln!("not indexed: {why}");
     }
     common::print(&format!(
         "{}: {} record(s) indexed, {} unchanged, {} forgotten, {} unreadable ({})\n",
