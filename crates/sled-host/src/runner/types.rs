@@ -36,6 +36,10 @@ pub struct RunOptions {
     /// The prediction corridor beside the shot ([`crate::corridor`]), or
     /// none.
     pub corridor: Option<CorridorOptions>,
+    /// The day the sensors' calibrations are judged on (default: today, UTC).
+    pub today: sled_time::Date,
+    /// The operator's reason to shoot with an expired sensor calibration (recorded).
+    pub calibration_override: Option<String>,
 }
 
 impl Default for RunOptions {
@@ -56,6 +60,8 @@ impl Default for RunOptions {
             software: format!("sled-host {}", env!("CARGO_PKG_VERSION")),
             overrun_abort_streak: 5,
             corridor: None,
+            today: sled_time::today_utc(),
+            calibration_override: None,
         }
     }
 }
