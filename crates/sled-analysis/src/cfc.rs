@@ -331,6 +331,42 @@ pub enum PadLength {
     Iso6487,
 }
 
+impl PadLength {
+    /// `10 ms`, `0.01 s`, `100 samples`: what `sledctl filter --pad-length`
+    /// and the Python package's `pad_length` take (the messages name the
+    /// flag, as the command line shows them).
+    pub fn parse(text: &str) -> std::result::Result<PadLength, String> {
+        let t = text.trim();
+        let split = t.find(|c: char| {
+            !(c.is_ascii_digit() || c == '.' || c == 'e' || c == 'E' || c == '+' || c == '-')
+        });
+        let (number, unit) = match split {
+            Some(i) => (t[..i].trim(), t[i..].trim()),
+            None => (t, ""),
+        };
+        let value: f64 = number
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite() && *v >= 0.0)
+            .ok_or_else(|| format!("--pad-length '{text}': expected a non-negative number with a unit (10 ms, 0.01 s, 100 samples)"))?;
+        match unit {
+            "s" => Ok(PadLength::Seconds(value)),
+            "ms" => Ok(PadLength::Seconds(value / 1e3)),
+            "us" | "µs" => Ok(PadLength::Seconds(value / 1e6)),
+            "samples" | "sample" if value.fract() == 0.0 => Ok(PadLength::Samples(value as usize)),
+            "samples" | "sample" => Err(format!(
+                "--pad-length '{text}': a number of samples must be whole"
+            )),
+            "" => Err(format!(
+                "--pad-length '{text}': say the unit (10 ms, 0.01 s, 100 samples)"
+            )),
+            other => Err(format!(
+                "--pad-length '{text}': unknown unit '{other}' (use s, ms, us or samples)"
+            )),
+        }
+    }
+}
+
 /// How each pass's recursion is started.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -624,6 +660,20 @@ mod tests {
 
     fn design(cfc: f64, fs: f64) -> CfcDesign {
         CfcDesign::new(Cfc::new(cfc).unwrap(), fs, Convention::SaeJ211).unwrap()
+    }
+
+    #[test]
+    fn pad_lengths_carry_units() {
+        assert_eq!(PadLength::parse("10 ms").unwrap(), PadLength::Seconds(0.01));
+        assert_eq!(PadLength::parse("0.02s").unwrap(), PadLength::Seconds(0.02));
+        assert_eq!(
+            PadLength::parse("100 samples").unwrap(),
+            PadLength::Samples(100)
+        );
+        assert!(PadLength::parse("100").is_err());
+        assert!(PadLength::parse("1.5 samples").is_err());
+        assert!(PadLength::parse("10 furlongs").is_err());
+        assert!(PadLength::parse("-1 ms").is_err());
     }
 
     #[test]

@@ -515,37 +515,45 @@ pub struct SweepDoc {
 
 /// One row per case of `plan`, from its results (in case order).
 pub fn rows(plan: &Plan, results: &[Result<CaseResult, ModelError>]) -> Vec<SweepRow> {
-    let grid = &plan.grid;
-    plan.cases
+    results
         .iter()
-        .zip(&plan.at)
-        .zip(results)
-        .map(|((c, a), r)| {
-            let (sname, params) = &grid.seats[a.seat];
-            let (ll, ll_g) = crate::sim::load_limiter_lbf_g(&c.scenario.load_limiter, params);
-            let pulse = &grid.pulses[a.pulse];
-            SweepRow {
-                label: c.label.clone(),
-                seat: sname.clone(),
-                pulse: pulse.id.clone(),
-                rise_time_s: pulse.shape.rise_time_s(),
-                load_limiter_lbf: ll,
-                load_limiter_g: ll_g,
-                belt_slack_in: c.scenario.belt_slack_in,
-                quo: c.scenario.quo,
-                harness: c.scenario.harness.is_some(),
-                vary: grid.vary.as_ref().map(|(code, unit, values)| VaryOut {
-                    code,
-                    value: values[a.vary],
-                    unit,
-                }),
-                peaks: r.as_ref().ok().map(|r| PeaksOut(r.peaks)),
-                seat_failed_s: r.as_ref().ok().and_then(|r| r.seat_failed_s),
-                steps: r.as_ref().ok().map(|r| r.stats.steps),
-                error: r.as_ref().err().map(|e| e.to_string()),
-            }
-        })
+        .enumerate()
+        .map(|(i, r)| row(plan, i, r))
         .collect()
+}
+
+/// The row of case `i` of `plan` from its result: what [`rows`] makes of
+/// each case, for a caller that ran only some of the cases (the Python
+/// package's batches on a cluster).
+///
+/// # Panics
+/// If `i` is not a case of `plan`.
+pub fn row(plan: &Plan, i: usize, r: &Result<CaseResult, ModelError>) -> SweepRow {
+    let grid = &plan.grid;
+    let (c, a) = (&plan.cases[i], &plan.at[i]);
+    let (sname, params) = &grid.seats[a.seat];
+    let (ll, ll_g) = crate::sim::load_limiter_lbf_g(&c.scenario.load_limiter, params);
+    let pulse = &grid.pulses[a.pulse];
+    SweepRow {
+        label: c.label.clone(),
+        seat: sname.clone(),
+        pulse: pulse.id.clone(),
+        rise_time_s: pulse.shape.rise_time_s(),
+        load_limiter_lbf: ll,
+        load_limiter_g: ll_g,
+        belt_slack_in: c.scenario.belt_slack_in,
+        quo: c.scenario.quo,
+        harness: c.scenario.harness.is_some(),
+        vary: grid.vary.as_ref().map(|(code, unit, values)| VaryOut {
+            code,
+            value: values[a.vary],
+            unit,
+        }),
+        peaks: r.as_ref().ok().map(|r| PeaksOut(r.peaks)),
+        seat_failed_s: r.as_ref().ok().and_then(|r| r.seat_failed_s),
+        steps: r.as_ref().ok().map(|r| r.stats.steps),
+        error: r.as_ref().err().map(|e| e.to_string()),
+    }
 }
 
 impl SweepDoc {

@@ -103,32 +103,6 @@ enum ConventionArg {
     Iso6487,
 }
 
-/// `10 ms`, `0.01 s`, `100 samples`.
-fn parse_pad_length(text: &str) -> anyhow::Result<PadLength> {
-    let t = text.trim();
-    let split = t.find(|c: char| {
-        !(c.is_ascii_digit() || c == '.' || c == 'e' || c == 'E' || c == '+' || c == '-')
-    });
-    let (number, unit) = match split {
-        Some(i) => (t[..i].trim(), t[i..].trim()),
-        None => (t, ""),
-    };
-    let value: f64 = number
-        .parse()
-        .ok()
-        .filter(|v: &f64| v.is_finite() && *v >= 0.0)
-        .with_context(|| format!("--pad-length '{text}': expected a non-negative number with a unit (10 ms, 0.01 s, 100 samples)"))?;
-    match unit {
-        "s" => Ok(PadLength::Seconds(value)),
-        "ms" => Ok(PadLength::Seconds(value / 1e3)),
-        "us" | "µs" => Ok(PadLength::Seconds(value / 1e6)),
-        "samples" | "sample" if value.fract() == 0.0 => Ok(PadLength::Samples(value as usize)),
-        "samples" | "sample" => bail!("--pad-length '{text}': a number of samples must be whole"),
-        "" => bail!("--pad-length '{text}': say the unit (10 ms, 0.01 s, 100 samples)"),
-        other => bail!("--pad-length '{text}': unknown unit '{other}' (use s, ms, us or samples)"),
-    }
-}
-
 fn options(args: &Args) -> anyhow::Result<FilterOptions> {
     let corner_tolerance = args.corner_tolerance_pct / 100.0;
     if !(corner_tolerance.is_finite() && corner_tolerance >= 0.0) {
@@ -163,7 +137,7 @@ fn options(args: &Args) -> anyhow::Result<FilterOptions> {
         convention,
         ends: EndTreatment {
             extension,
-            length: parse_pad_length(&args.pad_length)?,
+            length: PadLength::parse(&args.pad_length).map_err(|e| anyhow!(e))?,
             start,
         },
         corner_tolerance,
@@ -245,23 +219,4 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn pad_lengths_carry_units() {
-        assert_eq!(parse_pad_length("10 ms").unwrap(), PadLength::Seconds(0.01));
-        assert_eq!(parse_pad_length("0.02s").unwrap(), PadLength::Seconds(0.02));
-        assert_eq!(
-            parse_pad_length("100 samples").unwrap(),
-            PadLength::Samples(100)
-        );
-        assert!(parse_pad_length("100").is_err());
-        assert!(parse_pad_length("1.5 samples").is_err());
-        assert!(parse_pad_length("10 furlongs").is_err());
-        assert!(parse_pad_length("-1 ms").is_err());
-    }
 }
