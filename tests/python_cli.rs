@@ -28,7 +28,11 @@ fn the_python_package_passes_its_pytest_suite() {
         out.status
     );
     // pytest's closing line: a suite that ran nothing is a failure too.
-    let last = stdout.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+    let last = stdout
+        .lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("");
     assert!(
         last.contains(" passed") && !last.contains("failed") && !last.contains("error"),
         "pytest's summary: {last}\n{stdout}"

@@ -134,9 +134,8 @@ fn sets(set: &[String]) -> Res<Vec<CodeValue>> {
 }
 
 fn catalog(dir: Option<&str>) -> Res<sled_pulse::Catalog> {
-    sled_config::load::catalog_with(dir.map(std::path::Path::new)).map_err(|e| {
-        Fail::Value(format!("reading the pulse catalog: {}", chain(&e)))
-    })
+    sled_config::load::catalog_with(dir.map(std::path::Path::new))
+        .map_err(|e| Fail::Value(format!("reading the pulse catalog: {}", chain(&e))))
 }
 
 // ---------------------------------------------------------------- simulate
@@ -197,23 +196,33 @@ fn simulate(
     detached(py, move || {
         let catalog = catalog(pulses_dir.as_deref())?;
         let s = sled_study::sim::setup(&req, &catalog).map_err(value_err)?;
+        // Where the integrator stops to sample changes its steps, and so the
+        // last digits: the peaks and the document are those of the run
+        // `sim --json` makes (no samples), the series those of the run
+        // `sim --csv` writes (sampled every `interval`).
         let opts = RunOptions {
             method,
             t_end_s,
-            output_interval_s: interval_s,
+            output_interval_s: 0.0,
         };
         let (trace, wall_s) = sled_study::sim::run(&s, &opts).map_err(value_err)?;
+        let sampled = RunOptions {
+            output_interval_s: interval_s,
+            ..opts
+        };
+        let (series, _) = sled_study::sim::run(&s, &sampled).map_err(value_err)?;
         let names = RunNames {
             seat_law: law_name,
             method: method_name,
             t_end_s,
         };
-        let doc = serde_json::to_string(&SimOut::new(&s, names, &trace, wall_s))
-            .map_err(value_err)?;
+        let doc =
+            serde_json::to_string(&SimOut::new(&s, names, &trace, wall_s)).map_err(value_err)?;
         // time_s, floor_decel_g, then every key of "peaks" in its order.
         let keys = named_peaks(&trace.peaks).map(|(k, _)| k);
-        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(trace.samples.len()); 2 + keys.len()];
-        for smp in &trace.samples {
+        let mut cols: Vec<Vec<f64>> =
+            vec![Vec::with_capacity(series.samples.len()); 2 + keys.len()];
+        for smp in &series.samples {
             cols[0].push(smp.t_s);
             cols[1].push(DesignSample::from_sample(smp).pulse_g);
             for (c, v) in cols[2..].iter_mut().zip(peak_quantities(smp)) {
@@ -224,7 +233,12 @@ fn simulate(
         names.extend(keys.iter().map(|k| k.to_string()));
         let mut units = vec!["s".to_string(), "G".to_string()];
         units.extend(peak_units().iter().map(|u| u.to_string()));
-        Ok((doc, names, units, cols.iter().map(|c| to_bytes(c)).collect()))
+        Ok((
+            doc,
+            names,
+            units,
+            cols.iter().map(|c| to_bytes(c)).collect(),
+        ))
     })
 }
 
@@ -347,17 +361,32 @@ fn sweep_cases(
 
 /// One channel of a record: path, name, unit, kind, topic, metadata (JSON),
 /// time and values as native-endian f64 bytes.
-type ChannelOut = (String, String, String, String, String, String, Vec<u8>, Vec<u8>);
+type ChannelOut = (
+    String,
+    String,
+    String,
+    String,
+    String,
+    String,
+    Vec<u8>,
+    Vec<u8>,
+);
 /// `read_record`: the `log info --json` document, the channels, the events
 /// and the state transitions (JSON), the attachments (name, media type, data).
-type RecordOut = (String, Vec<ChannelOut>, String, String, Vec<(String, String, Vec<u8>)>);
+type RecordOut = (
+    String,
+    Vec<ChannelOut>,
+    String,
+    String,
+    Vec<(String, String, Vec<u8>)>,
+);
 
 #[pyfunction]
 fn read_record(py: Python<'_>, path: PathBuf) -> PyResult<RecordOut> {
     detached(py, move || {
         let rec = sled_record::Record::open(&path).map_err(value_err)?;
-        let info = serde_json::to_string(&sled_record::describe::info_json(&rec))
-            .map_err(value_err)?;
+        let info =
+            serde_json::to_string(&sled_record::describe::info_json(&rec)).map_err(value_err)?;
         let mut channels = Vec::new();
         for topic in rec.topics().iter().filter(|t| !t.signals.is_empty()) {
             let series = rec.group_series(&topic.topic).map_err(value_err)?;
@@ -490,7 +519,10 @@ fn iso18571_raw(
     let r = floats("reference", reference)?;
     let c = floats("comparison", comparison)?;
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(Fail::Value(format!("rate_hz={rate_hz}: must be a positive number of Hz")).into());
+        return Err(Fail::Value(format!(
+            "rate_hz={rate_hz}: must be a positive number of Hz"
+        ))
+        .into());
     }
     if r.len() != c.len() {
         return Err(Fail::Value(format!(
@@ -545,11 +577,15 @@ fn pulse_raw(
     pulses_dir: Option<String>,
 ) -> PyResult<(String, Vec<u8>, Vec<u8>)> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(Fail::Value(format!("rate_hz={rate_hz}: must be a positive number of Hz")).into());
+        return Err(Fail::Value(format!(
+            "rate_hz={rate_hz}: must be a positive number of Hz"
+        ))
+        .into());
     }
     detached(py, move || {
         let catalog = catalog(pulses_dir.as_deref())?;
-        let p = input::pulse(&id, &catalog).map_err(|e| Fail::Value(format!("pulse `{id}`: {}", chain(&e))))?;
+        let p = input::pulse(&id, &catalog)
+            .map_err(|e| Fail::Value(format!("pulse `{id}`: {}", chain(&e))))?;
         let summary = serde_json::to_string(&p.summary()).map_err(value_err)?;
         let s = p.shape.sample(rate_hz).map_err(value_err)?;
         let t: Vec<f64> = (0..s.len()).map(|k| s.time_s(k)).collect();

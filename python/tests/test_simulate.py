@@ -47,10 +47,9 @@ def test_series_hold_every_peak_key_with_units_and_reach_the_peaks():
     for k, p in sim.peaks.items():
         s = sim.series[k]
         assert len(s) == len(t)
-        # Sampled every 0.1 ms, the series never exceeds the peak (taken at
-        # every step) and comes within 1 % of it.
-        assert np.max(np.abs(s)) <= abs(p) * (1 + 1e-12) + 1e-12, k
-        assert np.max(np.abs(s)) >= abs(p) * 0.99 - 1e-9, k
+        # Sampled every 0.1 ms (a run of its own: sampling moves the steps),
+        # the series reaches the peak within 1 %.
+        assert abs(np.max(np.abs(s)) - abs(p)) <= 0.01 * abs(p) + 1e-9, k
 
 
 BAD = [
