@@ -121,7 +121,8 @@ class Peak(float):
 class Simulation:
     """One run of the simulator (what ``sledctl sim`` prints)."""
 
-    #: The peaks by the keys of ``sim --json``'s ``"peaks"``, in its order.
+    #: The peaks by the keys of ``sim --json``'s ``"peaks"``, in the
+    #: report's order (the ten design variables first).
     peaks: Dict[str, Peak]
     #: ``time_s``, ``floor_decel_g`` and every key of ``peaks``, one sample
     #: per ``interval``.
@@ -238,7 +239,7 @@ class Record:
     events: List[Dict[str, Any]]
     #: State machine transitions: dicts with time_s, from, to.
     state_transitions: List[Dict[str, Any]]
-    #: How the test ended: ``{"ending": "completed"|"aborted"|"truncated", …}``.
+    #: How the test ended: ``{"outcome": "completed"|"aborted"|"truncated", "reason": …}``.
     outcome: Dict[str, Any]
     #: The attached files (rig, test and seat files, DBC) by name.
     attachments: Dict[str, bytes]

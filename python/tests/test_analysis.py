@@ -55,7 +55,8 @@ def test_filter_bad_input_names_the_argument():
 
 def test_a_low_rate_warns_as_the_cli_does():
     with pytest.warns(sledctl.FilterWarning):
-        sledctl.filter_cfc(np.sin(np.arange(2000) / 50.0), 2_000, 1000)
+        # CFC 1000 at 10 kHz: the -3 dB point 6 % off the class (the CLI warns too).
+        sledctl.filter_cfc(np.sin(np.arange(2000) / 50.0), 10_000, 1000)
 
 
 def test_iso18571_of_a_curve_with_itself_is_one_and_scaled_is_rated_down():
@@ -92,8 +93,11 @@ def test_pulse_equals_pulse_show(cli, cli_json, tmp_path):
     p = sledctl.pulse("fig17:3", rate_hz=10_000)
     assert p.summary == cli_json("pulse", "show", "fig17:3", "--json")
     csv = tmp_path / "p.csv"
-    cli("pulse", "show", "fig17:3", "--csv", csv)
+    cli("pulse", "show", "fig17:3", "--rate", "10000", "--csv", csv)
     rows = [line.split(",") for line in csv.read_text().splitlines()[1:]]
-    assert np.array_equal(p.accel_g, [float(r[1]) for r in rows])
+    # The CSV has six decimals.
+    assert len(rows) == len(p.accel_g)
+    assert np.allclose(p.time_s, [float(r[0]) for r in rows], rtol=0, atol=5e-7)
+    assert np.allclose(p.accel_g, [float(r[1]) for r in rows], rtol=0, atol=5e-7)
     with pytest.raises(ValueError, match="fig17:42"):
         sledctl.pulse("fig17:42")

@@ -45,7 +45,7 @@ def test_events_states_and_attachments_are_there(demo_record):
     assert [s["to"] for s in rec.state_transitions]
     assert rec.attachments and all(isinstance(d, bytes) and d for d in rec.attachments.values())
     assert set(rec.attachment_types) == set(rec.attachments)
-    assert rec.outcome["ending"] == "completed" and not rec.lost
+    assert rec.outcome == {"outcome": "completed", "reason": None} and not rec.lost
 
 
 def test_a_partial_record_reads_what_was_recovered(cli_json, demo_record, tmp_path):
@@ -53,7 +53,7 @@ def test_a_partial_record_reads_what_was_recovered(cli_json, demo_record, tmp_pa
     cut = tmp_path / (demo_record.stem + ".mcap.partial")
     cut.write_bytes(data[: len(data) // 2])
     rec = sledctl.read_record(cut)
-    assert rec.outcome["ending"] == "truncated" and rec.lost
+    assert rec.outcome["outcome"] == "truncated" and rec.lost
     assert rec.integrity["partial_name"] is True
     assert rec.info == cli_json("log", "info", cut, "--json")
     assert any(len(c.values) for c in rec.channels.values())
