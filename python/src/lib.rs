@@ -86,7 +86,7 @@ fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> Res<T> + Send) -> PyRes
 
 /// `f64`s from native-endian bytes (`numpy.ndarray.tobytes()` of float64).
 fn floats(arg: &str, b: &[u8]) -> Res<Vec<f64>> {
-    if b.len() % 8 != 0 {
+    if !b.len().is_multiple_of(8) {
         return Err(Fail::Value(format!(
             "{arg}: {} bytes is not a whole number of float64 values",
             b.len()
