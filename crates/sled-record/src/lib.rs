@@ -2,7 +2,8 @@
 //!
 //! A shot happens once; its record must be kept whole. This crate writes one MCAP file per
 //! test (`<dir>/<test-id>.mcap`), indexed, zstd-compressed in chunks closed at least every
-//! 250 ms of data, with JSON schemas so Foxglove plots every channel as it is, and reads any
+//! 250 ms of data, with the schema of every topic in the file (protobuf for signal blocks and CAN
+//! frames, JSON for the rest) so Foxglove plots every channel as it is, and reads any
 //! such file back — complete, aborted, or cut short by a crash — for replay, reports and the
 //! `sledctl log` commands.
 //!
@@ -21,6 +22,7 @@ pub mod describe;
 pub mod encode;
 pub mod error;
 pub mod names;
+pub mod proto;
 pub mod queue;
 pub mod reader;
 pub mod shot;
@@ -39,6 +41,6 @@ pub use types::{
     Outcome, Peak, RecordSpec, RecordSummary, Signal, SignalKind,
 };
 pub use writer::{
-    Compression, FinishedRecord, LossReport, QueueStats, RecordOptions, Recorder, Status,
+    Compression, Encoding, FinishedRecord, LossReport, QueueStats, RecordOptions, Recorder, Status,
     flatten_metadata,
 };

@@ -245,8 +245,9 @@ fn every_channel_type_round_trips_through_our_reader_and_python_mcap() {
     let expected: BTreeMap<String, u64> = [
         ("/can/can0", 1600),
         ("/measured/sled", 400),
-        ("/measured/belt_load", 800),
-        ("/measured/daq/node1", 800),
+        // 800 samples each at 2 kHz: blocks of 1 ms, two samples a message.
+        ("/measured/belt_load", 400),
+        ("/measured/daq/node1", 400),
         ("/command/setpoint", 400),
         ("/control/timing", 400),
         ("/sim/prediction/loads", 300),
@@ -638,9 +639,10 @@ print(json.dumps([[c.message_start_time, c.message_end_time, c.uncompressed_size
         .count();
     assert!((8..=10).contains(&sparse), "2 s of data in {sparse} chunks");
     let dense = with_data.len() - sparse;
+    // 5000 frames of 31 + 80 bytes (protobuf) in chunks of 64 KiB.
     assert!(
-        dense >= 20,
-        "5000 frames of ~330 bytes in {dense} chunks of 64 KiB"
+        dense >= 8,
+        "5000 frames of ~110 bytes in {dense} chunks of 64 KiB"
     );
     assert_python_agrees(&[&done.path]);
 }

@@ -179,6 +179,8 @@ pub struct TopicInfo {
     pub schema: String,
     /// `can`, `signals`, `log`, `state`, `loss`, `outcome` (empty for a foreign topic).
     pub kind: String,
+    /// MCAP messages (a signal block is one message of many samples: see
+    /// [`SignalInfo::messages`] for the samples).
     pub messages: u64,
     pub first_s: Option<f64>,
     pub last_s: Option<f64>,
@@ -194,8 +196,10 @@ pub struct SignalInfo {
     pub unit: String,
     pub kind: SignalKind,
     pub topic: String,
-    /// The JSON field on the topic (`value` for a signal on its own topic).
+    /// The field on the topic (`value` for a signal on its own topic): a JSON key, or the
+    /// name of a protobuf block's `repeated double`.
     pub field: String,
+    /// Samples recorded (one per JSON message; a protobuf block holds several).
     pub messages: u64,
     pub first_s: Option<f64>,
     pub last_s: Option<f64>,
@@ -219,7 +223,8 @@ pub struct Series {
     pub topic: String,
     /// s from the record's time origin, ascending.
     pub time_s: Vec<f64>,
-    /// In `unit`; NaN where the recorded value was not a finite number.
+    /// In `unit`; NaN where the recorded value was NaN, and in JSON records, where it was
+    /// not a finite number (JSON has no infinities).
     pub values: Vec<f64>,
 }
 
@@ -291,6 +296,8 @@ struct TopicAcc {
     info: TopicInfo,
     first_ns: Option<u64>,
     last_ns: Option<u64>,
+    /// Samples of each of its signals (the rows of its messages).
+    rows: u64,
 }
 
 /// A record opened for reading.
@@ -305,6 +312,8 @@ pub struct Record {
     topics: Vec<TopicInfo>,
     /// channel id -> index into `topics`
     channel_topic: HashMap<u16, usize>,
+    /// The channels whose messages are protobuf ([`crate::proto`]); the others are JSON.
+    binary_channels: std::collections::HashSet<u16>,
     chunks: Vec<ChunkLoc>,
     metadata: Vec<(String, BTreeMap<String, String>)>,
     attachments: Vec<Attachment>,

@@ -25,6 +25,25 @@ struct ChannelDef {
     topic: String,
     schema_id: u16,
     metadata: BTreeMap<String, String>,
+    /// Signal blocks in protobuf ([`crate::proto`]): one message holds several rows.
+    blocks: bool,
+    /// Protobuf messages of any kind (blocks, CAN frames).
+    binary: bool,
+}
+
+impl ChannelDef {
+    fn of(c: mcap::records::Channel) -> ChannelDef {
+        let binary = c.message_encoding == crate::proto::ENCODING;
+        let blocks =
+            binary && c.metadata.get("sledctl.kind").map(String::as_str) == Some("signals");
+        ChannelDef {
+            topic: c.topic,
+            schema_id: c.schema_id,
+            metadata: c.metadata,
+            blocks,
+            binary,
+        }
+    }
 }
 
 fn signals_of(metadata: &BTreeMap<String, String>, topic: &str) -> Vec<SignalInfo> {
@@ -100,6 +119,8 @@ impl Record {
         let mut metadata: Vec<(String, BTreeMap<String, String>)> = Vec::new();
         let mut attachments = Vec::new();
         let mut counts: HashMap<u16, (u64, u64, u64)> = HashMap::new(); // (count, first, last)
+        // Rows in the signal blocks of each block channel (a block is one message of many).
+        let mut block_rows: HashMap<u16, u64> = HashMap::new();
         let mut loss_msgs: BTreeMap<(String, String), LossJson> = BTreeMap::new();
         let mut outcome_msg: Option<OutcomeJson> = None;
         let mut damaged = 0usize;
@@ -230,11 +251,7 @@ impl Record {
                     schemas.insert(header.id, header.name);
                 }
                 McapRecord::Channel(c) => {
-                    channels.entry(c.id).or_insert(ChannelDef {
-                        topic: c.topic,
-                        schema_id: c.schema_id,
-                        metadata: c.metadata,
-                    });
+                    channels.entry(c.id).or_insert(ChannelDef::of(c));
                 }
                 McapRecord::Chunk { header, .. } => {
                     let limit = chunk_limit(&header, &metadata);
@@ -250,7 +267,7 @@ impl Record {
                     }
                     let mut found_channels: Vec<(u16, ChannelDef)> = Vec::new();
                     let mut found_schemas: Vec<(u16, String)> = Vec::new();
-                    let mut msgs: Vec<(u16, u64)> = Vec::new();
+                    let mut msgs: Vec<(u16, u64, Option<(u64, u64, u64)>)> = Vec::new();
                     let mut special: Vec<(u16, Vec<u8>)> = Vec::new();
                     let is_special =
                         |id: u16, chans: &HashMap<u16, ChannelDef>, found: &[(u16, ChannelDef)]| {
@@ -270,16 +287,30 @@ impl Record {
                                 McapRecord::Schema { header, .. } => {
                                     found_schemas.push((header.id, header.name))
                                 }
-                                McapRecord::Channel(c) => found_channels.push((
-                                    c.id,
-                                    ChannelDef {
-                                        topic: c.topic,
-                                        schema_id: c.schema_id,
-                                        metadata: c.metadata,
-                                    },
-                                )),
+                                McapRecord::Channel(c) => {
+                                    found_channels.push((c.id, ChannelDef::of(c)))
+                                }
                                 McapRecord::Message { header, data } => {
-                                    msgs.push((header.channel_id, header.log_time));
+                                    let id = header.channel_id;
+                                    let blocks = channels
+                                        .get(&id)
+                                        .or_else(|| {
+                                            found_channels
+                                                .iter()
+                                                .find(|(i, _)| *i == id)
+                                                .map(|(_, c)| c)
+                                        })
+                                        .is_some_and(|c| c.blocks);
+                                    // A block's rows span from its first to its last row time;
+                                    // a damaged block counts as a message without rows.
+                                    let rows = blocks.then(|| {
+                                        crate::proto::block_times(&data).unwrap_or((
+                                            0,
+                                            header.log_time,
+                                            header.log_time,
+                                        ))
+                                    });
+                                    msgs.push((id, header.log_time, rows));
                                     if is_special(header.channel_id, &channels, &found_channels) {
                                         special.push((header.channel_id, data.into_owned()));
                                     }
@@ -308,12 +339,19 @@ impl Record {
                         channels.entry(id).or_insert(def);
                     }
                     let mut in_chunk = BTreeSet::new();
-                    for (id, t) in msgs {
+                    for (id, t, rows) in msgs {
                         in_chunk.insert(id);
-                        let c = counts.entry(id).or_insert((0, t, t));
+                        let (first, last) = match rows {
+                            Some((n, a, b)) if n > 0 => (a.min(t), b.max(t)),
+                            _ => (t, t),
+                        };
+                        let c = counts.entry(id).or_insert((0, first, last));
                         c.0 += 1;
-                        c.1 = c.1.min(t);
-                        c.2 = c.2.max(t);
+                        c.1 = c.1.min(first);
+                        c.2 = c.2.max(last);
+                        if let Some((n, _, _)) = rows {
+                            *block_rows.entry(id).or_default() += n;
+                        }
                     }
                     for (id, data) in special {
                         match channels.get(&id).map(|c| c.topic.as_str()) {
@@ -448,6 +486,7 @@ impl Record {
                     },
                     first_ns: None,
                     last_ns: None,
+                    rows: 0,
                 });
         }
         let mut total = 0u64;
@@ -458,6 +497,8 @@ impl Record {
             all_last = Some(all_last.map_or(*last, |a| a.max(*last)));
             if let Some(acc) = channel_topic_name.get(id).and_then(|t| by_topic.get_mut(t)) {
                 acc.info.messages += n;
+                // A signal's samples: one per message, or the rows of its blocks.
+                acc.rows += block_rows.get(id).copied().unwrap_or(*n);
                 acc.first_ns = Some(acc.first_ns.map_or(*first, |a| a.min(*first)));
                 acc.last_ns = Some(acc.last_ns.map_or(*last, |a| a.max(*last)));
             }
@@ -468,7 +509,7 @@ impl Record {
                 acc.info.first_s = acc.first_ns.map(to_s);
                 acc.info.last_s = acc.last_ns.map(to_s);
                 for s in &mut acc.info.signals {
-                    s.messages = acc.info.messages;
+                    s.messages = acc.rows;
                     s.first_s = acc.info.first_s;
                     s.last_s = acc.info.last_s;
                 }
@@ -569,8 +610,14 @@ impl Record {
                 Some(problems.join("; "))
             },
         };
+        let binary_channels = channels
+            .iter()
+            .filter(|(_, c)| c.binary)
+            .map(|(id, _)| *id)
+            .collect();
         Ok(Record {
             path,
+            binary_channels,
             bytes,
             library,
             spec,

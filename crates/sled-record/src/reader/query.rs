@@ -15,6 +15,7 @@ use super::{
 use crate::encode::{self, FrameJson, LogJson, StateJson};
 use crate::error::{RecordError, Result};
 use crate::names::*;
+use crate::proto;
 use crate::types::{Level, RecordSpec, RecordSummary, SignalKind};
 
 impl Record {
@@ -115,8 +116,9 @@ impl Record {
         })
     }
 
-    /// Calls `f(log_time_ns, data)` for each message of `topic` in the intact chunks.
-    fn for_each_message(&self, topic: &str, mut f: impl FnMut(u64, &[u8])) {
+    /// Calls `f(log_time_ns, data, binary)` for each message of `topic` in the intact chunks
+    /// (`binary`: the message is protobuf, else JSON).
+    fn for_each_message(&self, topic: &str, mut f: impl FnMut(u64, &[u8], bool)) {
         let ids: BTreeSet<u16> = self
             .channel_topic
             .iter()
@@ -132,7 +134,11 @@ impl Record {
                 if let McapRecord::Message { header, data } = rec
                     && ids.contains(&header.channel_id)
                 {
-                    f(header.log_time, &data);
+                    f(
+                        header.log_time,
+                        &data,
+                        self.binary_channels.contains(&header.channel_id),
+                    );
                 }
             });
         }
@@ -154,9 +160,15 @@ impl Record {
             });
         };
         let fields: Vec<String> = info.signals.iter().map(|s| s.field.clone()).collect();
-        let mut rows: Vec<(u64, Vec<f64>)> = Vec::with_capacity(info.messages as usize);
+        let samples = info.signals.first().map_or(info.messages, |s| s.messages);
+        let mut rows: Vec<(u64, Vec<f64>)> = Vec::with_capacity(samples as usize);
         let mut out = vec![f64::NAN; fields.len()];
-        self.for_each_message(topic, |t, data| {
+        self.for_each_message(topic, |t, data, binary| {
+            if binary {
+                // A damaged block is skipped whole: how many rows it held is unknown.
+                let _ = proto::parse_block(data, fields.len(), |t, v| rows.push((t, v.to_vec())));
+                return;
+            }
             if encode::parse_row(data, &fields, &mut out).is_err() {
                 out.iter_mut().for_each(|v| *v = f64::NAN);
             }
@@ -218,12 +230,19 @@ impl Record {
             if bus.is_some_and(|b| b != name) {
                 continue;
             }
-            self.for_each_message(&t.topic, |log_time_ns, data| {
-                if let Ok(f) = serde_json::from_slice::<FrameJson>(data) {
+            self.for_each_message(&t.topic, |log_time_ns, data, binary| {
+                let frame = if binary {
+                    proto::parse_frame(data).ok()
+                } else {
+                    serde_json::from_slice::<FrameJson>(data)
+                        .ok()
+                        .map(|f| f.to_frame())
+                };
+                if let Some(frame) = frame {
                     out.push(FrameRecord {
                         bus: name.clone(),
                         log_time_ns,
-                        frame: f.to_frame(),
+                        frame,
                     });
                 }
             });
@@ -235,7 +254,7 @@ impl Record {
     /// The `/events` log, in log-time order.
     pub fn events(&self) -> Vec<EventRecord> {
         let mut out = Vec::new();
-        self.for_each_message(TOPIC_EVENTS, |t, data| {
+        self.for_each_message(TOPIC_EVENTS, |t, data, _| {
             if let Ok(l) = serde_json::from_slice::<LogJson>(data) {
                 out.push(EventRecord {
                     time_s: self.time_s(t),
@@ -253,7 +272,7 @@ impl Record {
     /// State machine transitions, in time order.
     pub fn state_transitions(&self) -> Vec<StateRecord> {
         let mut out: Vec<(u64, StateRecord)> = Vec::new();
-        self.for_each_message(TOPIC_STATE, |t, data| {
+        self.for_each_message(TOPIC_STATE, |t, data, _| {
             if let Ok(s) = serde_json::from_slice::<StateJson>(data) {
                 out.push((
                     t,

@@ -31,6 +31,8 @@ impl WriterState {
             self.handle(c)?;
         }
         while self.drain_all(control)? > 0 {}
+        // The blocks being filled are written before the outcome counts the messages.
+        self.write_blocks()?;
         self.check_losses()?;
         let lost: u64 = self.losses.values().map(|l| l.count).sum();
         let end_ns = self.max_time.unwrap_or(self.time_origin_ns);

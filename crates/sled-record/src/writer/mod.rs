@@ -6,7 +6,8 @@
 //!    thread. From then on the file on disk is always a readable MCAP prefix.
 //! 2. The caller registers topics ([`Recorder::add_group`], [`Recorder::add_can_bus`], ...)
 //!    and makes one [`Producer`] per thread. Producers push into their own SPSC queues.
-//! 3. The writer thread drains the queues, encodes JSON, and writes zstd chunks. A chunk is
+//! 3. The writer thread drains the queues, encodes each item (protobuf blocks of rows and
+//!    frames, or JSON: [`crate::proto`], [`crate::encode`]) and writes zstd chunks. A chunk is
 //!    closed (written whole, then flushed to the OS) when it spans `flush_interval` of log
 //!    time, or is `flush_interval` old by the wall clock, or holds `max_chunk_bytes`: that is
 //!    the crash-safe point. A helper thread then `fdatasync`s, so power loss loses at most the
@@ -30,8 +31,8 @@ mod sync;
 mod thread;
 
 pub use options::{
-    Compression, DEFAULT_MAX_MEMORY_BYTES, FinishedRecord, LossReport, QueueStats, RecordOptions,
-    Status,
+    Compression, DEFAULT_MAX_MEMORY_BYTES, Encoding, FinishedRecord, LossReport, QueueStats,
+    RecordOptions, Status,
 };
 
 use std::collections::{BTreeMap, HashSet};
@@ -57,8 +58,16 @@ use sync::Syncer;
 use thread::{ChunkState, DRAIN_BATCH, WriterState};
 
 pub(crate) enum TopicBody {
-    Can,
-    Group { fields: Vec<String> },
+    Can {
+        binary: bool,
+    },
+    Group {
+        fields: Vec<String>,
+    },
+    /// A group written in protobuf blocks ([`crate::proto`]).
+    Block {
+        width: usize,
+    },
     Log,
     State,
     Loss,
@@ -68,7 +77,10 @@ pub(crate) enum TopicBody {
 pub(crate) struct TopicDef {
     name: String,
     schema_name: String,
-    schema: String,
+    /// The schema's bytes in `encoding`'s terms: JSON schema text, or a `FileDescriptorSet`.
+    schema: Vec<u8>,
+    /// `json` (schema encoding `jsonschema`) or `protobuf` (schema encoding `protobuf`).
+    encoding: &'static str,
     metadata: BTreeMap<String, String>,
     body: TopicBody,
 }
@@ -355,7 +367,8 @@ impl Recorder {
             let def = TopicDef {
                 name: name.to_string(),
                 schema_name: schema_name.to_string(),
-                schema,
+                schema: schema.into_bytes(),
+                encoding: "json",
                 metadata: BTreeMap::from([("sledctl.kind".to_string(), kind.to_string())]),
                 body,
             };
@@ -466,6 +479,7 @@ impl Recorder {
         signals: &[Signal],
         fields: Vec<String>,
     ) -> Result<SignalGroup> {
+        let binary = self.options.encoding == Encoding::Protobuf;
         if signals.is_empty() || signals.len() > MAX_GROUP_WIDTH {
             return Err(RecordError::BadName {
                 what: "signal group",
@@ -489,13 +503,37 @@ impl Recorder {
                 });
             }
         }
+        if binary
+            && let Some(f) = fields
+                .iter()
+                .find(|f| *f == crate::proto::BLOCK_T0_FIELD || *f == crate::proto::BLOCK_DT_FIELD)
+        {
+            return Err(RecordError::BadName {
+                what: "signal name",
+                name: f.clone(),
+                why: "is reserved for the times of a block of samples".into(),
+            });
+        }
         let topic = format!("{}/{group}", kind.topic_prefix());
         let id = self.claim_topic(&topic)?;
         for s in signals {
             self.signal_names.insert((kind, s.name.clone()));
         }
-        let schema_name = format!("sledctl.{}.{}", kind.name(), group.replace('/', "."));
-        let schema = encode::group_schema(kind, &topic, &schema_name, signals, &fields);
+        let (schema_name, schema, encoding, body) = if binary {
+            let name = crate::proto::block_schema_name(kind.name(), group);
+            let schema = crate::proto::block_descriptor(&name, &fields);
+            let body = TopicBody::Block {
+                width: fields.len(),
+            };
+            (name, schema, crate::proto::ENCODING, body)
+        } else {
+            let name = format!("sledctl.{}.{}", kind.name(), group.replace('/', "."));
+            let schema = encode::group_schema(kind, &topic, &name, signals, &fields);
+            let body = TopicBody::Group {
+                fields: fields.clone(),
+            };
+            (name, schema.into_bytes(), "json", body)
+        };
         let described: Vec<serde_json::Value> = signals
             .iter()
             .zip(&fields)
@@ -518,8 +556,9 @@ impl Recorder {
                 name: topic,
                 schema_name,
                 schema,
+                encoding,
                 metadata,
-                body: TopicBody::Group { fields },
+                body,
             },
         ))?;
         Ok(SignalGroup {
@@ -534,17 +573,24 @@ impl Recorder {
         check_group_name("CAN bus name", name)?;
         let topic = format!("{CAN_PREFIX}/{name}");
         let id = self.claim_topic(&topic)?;
+        let binary = self.options.encoding == Encoding::Protobuf;
+        let (schema, encoding) = if binary {
+            (crate::proto::can_frame_descriptor(), crate::proto::ENCODING)
+        } else {
+            (encode::can_frame_schema().into_bytes(), "json")
+        };
         self.send(Control::AddTopic(
             id,
             TopicDef {
                 name: topic,
                 schema_name: "sledctl.CanFrame".into(),
-                schema: encode::can_frame_schema(),
+                schema,
+                encoding,
                 metadata: BTreeMap::from([
                     ("sledctl.kind".to_string(), "can".to_string()),
                     ("bus".to_string(), name.to_string()),
                 ]),
-                body: TopicBody::Can,
+                body: TopicBody::Can { binary },
             },
         ))?;
         Ok(CanBus {

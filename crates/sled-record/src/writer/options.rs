@@ -21,6 +21,19 @@ pub enum Compression {
     None,
 }
 
+/// How signal groups and CAN frames are encoded (the built-in topics — events, states,
+/// losses, the outcome — are JSON either way: few, and read by people).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Encoding {
+    /// Protobuf with its `FileDescriptorSet` in the file ([`crate::proto`]): signal rows
+    /// gathered into blocks, CAN frames one message each. What a crash DAQ needs.
+    #[default]
+    Protobuf,
+    /// JSON with a JSON schema: one message per row and per frame (records before
+    /// 2026-12-20 are all JSON; the reader reads both).
+    Json,
+}
+
 /// How a record is written. The defaults suit a shot at the example rig's rates.
 #[derive(Clone, Debug)]
 pub struct RecordOptions {
@@ -45,6 +58,14 @@ pub struct RecordOptions {
     pub fallback_dir: Option<PathBuf>,
     /// The most memory the record's data may take once its file failed.
     pub max_memory_bytes: usize,
+    /// How signal groups and CAN frames are encoded.
+    pub encoding: Encoding,
+    /// With [`Encoding::Protobuf`]: a group's rows within this much log time of a block's
+    /// first row go in that block (one message). 1 ms keeps every row of a 1 kHz group in a
+    /// message of its own, and puts 20 rows of a 20 kHz DAQ in one.
+    pub block_interval: Duration,
+    /// With [`Encoding::Protobuf`]: the most rows one block holds.
+    pub max_block_rows: usize,
 }
 
 impl Default for RecordOptions {
@@ -59,6 +80,9 @@ impl Default for RecordOptions {
             reserve_bytes: 0,
             fallback_dir: None,
             max_memory_bytes: DEFAULT_MAX_MEMORY_BYTES,
+            encoding: Encoding::Protobuf,
+            block_interval: Duration::from_millis(1),
+            max_block_rows: 1024,
         }
     }
 }

@@ -20,12 +20,21 @@ use super::{
 };
 use crate::encode::{self, RowKeys, TimeJson};
 use crate::error::{RecordError, Result};
+use crate::proto::{self, Block};
 use crate::queue::*;
 use crate::types::*;
 
 enum WBody {
-    Can,
-    Group { keys: RowKeys },
+    Can {
+        binary: bool,
+    },
+    Group {
+        keys: RowKeys,
+    },
+    /// Rows gathered into protobuf blocks: the block being filled.
+    Block {
+        block: Block,
+    },
     Fixed,
 }
 
@@ -204,14 +213,22 @@ impl WriterState {
     pub(super) fn add_topic(&mut self, id: u16, def: TopicDef) -> Result<()> {
         let path = self.path.clone();
         let mcap = self.mcap()?;
+        let schema_encoding = if def.encoding == proto::ENCODING {
+            proto::ENCODING
+        } else {
+            "jsonschema"
+        };
         let schema_id = mcap
-            .add_schema(&def.schema_name, "jsonschema", def.schema.as_bytes())
+            .add_schema(&def.schema_name, schema_encoding, &def.schema)
             .map_err(mcap_err(&path, "schema"))?;
         let mcap_id = mcap
-            .add_channel(schema_id, &def.name, "json", &def.metadata)
+            .add_channel(schema_id, &def.name, def.encoding, &def.metadata)
             .map_err(mcap_err(&path, "channel"))?;
         let body = match def.body {
-            TopicBody::Can => WBody::Can,
+            TopicBody::Can { binary } => WBody::Can { binary },
+            TopicBody::Block { width } => WBody::Block {
+                block: Block::new(width),
+            },
             TopicBody::Group { fields } => WBody::Group {
                 keys: RowKeys::new(&fields),
             },
@@ -311,7 +328,18 @@ impl WriterState {
                 frame,
             } => {
                 let mut buf = std::mem::take(&mut self.buf);
-                encode::frame(&mut buf, frame);
+                let binary = matches!(
+                    self.topics.get(usize::from(*topic)),
+                    Some(Some(WTopic {
+                        body: WBody::Can { binary: true },
+                        ..
+                    }))
+                );
+                if binary {
+                    proto::frame(&mut buf, frame);
+                } else {
+                    encode::frame(&mut buf, frame);
+                }
                 let r = self.write_msg(*topic, *log_time_ns, &buf);
                 self.buf = buf;
                 r
@@ -322,6 +350,9 @@ impl WriterState {
                 log_time_ns,
                 values,
             } => {
+                if self.append_to_block(*topic, *log_time_ns, &values[..usize::from(*width)])? {
+                    return Ok(());
+                }
                 let mut buf = std::mem::take(&mut self.buf);
                 let ok = match self
                     .topics
@@ -372,6 +403,76 @@ impl WriterState {
         }
     }
 
+    /// Adds a row to its group's block when the group is written in blocks (writing the block
+    /// it closes first); `false` when the group is not.
+    fn append_to_block(&mut self, topic: u16, t_ns: u64, values: &[f64]) -> Result<bool> {
+        let interval_ns = self.options.block_interval.as_nanos() as u64;
+        let max_rows = self.options.max_block_rows.max(1);
+        let mut buf = std::mem::take(&mut self.buf);
+        let full = match self.topics.get_mut(usize::from(topic)) {
+            Some(Some(WTopic {
+                body: WBody::Block { block },
+                ..
+            })) if block.width() == values.len() => {
+                if block.is_full_for(t_ns, interval_ns, max_rows) {
+                    let t0 = block.t0_ns();
+                    block.take_into(&mut buf);
+                    Some(t0)
+                } else {
+                    None
+                }
+            }
+            _ => {
+                self.buf = buf;
+                return Ok(false);
+            }
+        };
+        let r = match full {
+            Some(t0) => self.write_msg(topic, t0, &buf),
+            None => Ok(()),
+        };
+        self.buf = buf;
+        r?;
+        // The row joins the (possibly new) block; it counts toward the open chunk's age and
+        // span like a written message, so a block is never older than the chunk rule allows.
+        if let Some(Some(WTopic {
+            body: WBody::Block { block },
+            ..
+        })) = self.topics.get_mut(usize::from(topic))
+        {
+            block.push(t_ns, values);
+        }
+        self.chunk_touched(0);
+        self.chunk.min_ns = self.chunk.min_ns.min(t_ns);
+        self.chunk.max_ns = self.chunk.max_ns.max(t_ns);
+        Ok(true)
+    }
+
+    /// Writes every block being filled (before a chunk closes, so it holds all rows pushed).
+    pub(super) fn write_blocks(&mut self) -> Result<()> {
+        let mut buf = std::mem::take(&mut self.buf);
+        let mut result = Ok(());
+        for id in 0..self.topics.len() {
+            let t0 = match self.topics.get_mut(id) {
+                Some(Some(WTopic {
+                    body: WBody::Block { block },
+                    ..
+                })) if !block.is_empty() => {
+                    let t0 = block.t0_ns();
+                    block.take_into(&mut buf);
+                    t0
+                }
+                _ => continue,
+            };
+            if let Err(e) = self.write_raw(id as u16, t0, &buf) {
+                result = Err(e);
+                break;
+            }
+        }
+        self.buf = buf;
+        result
+    }
+
     pub(super) fn write_log(
         &mut self,
         t_ns: u64,
@@ -405,6 +506,15 @@ impl WriterState {
         {
             self.close_chunk()?;
         }
+        self.write_raw(topic, t_ns, data)?;
+        if self.chunk.bytes >= self.options.max_chunk_bytes {
+            self.close_chunk()?;
+        }
+        Ok(())
+    }
+
+    /// Writes one message into the open chunk, without closing it.
+    fn write_raw(&mut self, topic: u16, t_ns: u64, data: &[u8]) -> Result<()> {
         let Some(Some(t)) = self.topics.get_mut(usize::from(topic)) else {
             return Ok(());
         };
@@ -432,14 +542,12 @@ impl WriterState {
         self.chunk_touched(31 + data.len() as u64);
         self.chunk.min_ns = self.chunk.min_ns.min(t_ns);
         self.chunk.max_ns = self.chunk.max_ns.max(t_ns);
-        if self.chunk.bytes >= self.options.max_chunk_bytes {
-            self.close_chunk()?;
-        }
         Ok(())
     }
 
     /// Closes the open chunk (writes it whole and flushes to the OS): the crash-safe point.
     pub(super) fn close_chunk(&mut self) -> Result<()> {
+        self.write_blocks()?;
         let path = self.path.clone();
         self.mcap()?
             .flush()

@@ -37,7 +37,8 @@ pub struct PyRead {
     pub stats: Option<BTreeMap<String, u64>>,
     pub metadata: Vec<String>,
     pub attachments: Vec<String>,
-    /// Messages checked against their channel's JSON schema.
+    /// Messages checked against their channel's schema: JSON ones validated by its JSON schema,
+    /// protobuf ones decoded with its `FileDescriptorSet` (`mcap-protobuf-support`).
     pub validated: u64,
     /// How the linear read ended, if with an exception.
     pub error: Option<String>,
@@ -49,15 +50,22 @@ from mcap.records import Channel, Message, Metadata, Attachment, Schema
 path, mode, validate_every = sys.argv[1], sys.argv[2], int(sys.argv[3])
 counts, meta, att, stats, err, validated = {}, [], [], None, None, 0
 validators = {}
-def check(schema_data, channel_id, data, n):
+def check(schema, channel, data, n):
     global validated
     if validate_every <= 0 or n % validate_every != 0:
         return
-    import jsonschema
-    v = validators.get(channel_id)
-    if v is None:
-        v = validators[channel_id] = jsonschema.Draft202012Validator(json.loads(schema_data))
-    v.validate(json.loads(data))
+    v = validators.get(channel.id)
+    if channel.message_encoding == "protobuf":
+        # Decoded with the FileDescriptorSet in the file, as Foxglove does.
+        if v is None:
+            from mcap_protobuf.decoder import DecoderFactory
+            v = validators[channel.id] = DecoderFactory().decoder_for("protobuf", schema)
+        v(data)
+    else:
+        import jsonschema
+        if v is None:
+            v = validators[channel.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
+        v.validate(json.loads(data))
     validated += 1
 if mode == "indexed":
     from mcap.reader import make_reader
@@ -66,7 +74,7 @@ if mode == "indexed":
         for schema, channel, message in r.iter_messages(log_time_order=True):
             n = counts.get(channel.topic, 0)
             counts[channel.topic] = n + 1
-            check(schema.data, channel.id, message.data, n)
+            check(schema, channel, message.data, n)
         meta = [m.name for m in r.iter_metadata()]
         att = [a.name for a in r.iter_attachments()]
         s = r.get_summary()
@@ -78,14 +86,14 @@ else:
         try:
             for rec in StreamReader(f, validate_crcs=True).records:
                 if isinstance(rec, Schema):
-                    schemas[rec.id] = rec.data
+                    schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
                     channels[rec.id] = rec
                 elif isinstance(rec, Message):
                     ch = channels[rec.channel_id]
                     n = counts.get(ch.topic, 0)
                     counts[ch.topic] = n + 1
-                    check(schemas[ch.schema_id], ch.id, rec.data, n)
+                    check(schemas[ch.schema_id], ch, rec.data, n)
                 elif isinstance(rec, Metadata):
                     meta.append(rec.name)
                 elif isinstance(rec, Attachment):
