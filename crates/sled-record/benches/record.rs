@@ -21,8 +21,12 @@
 //!    batches from one producer thread, as a receive thread would: writer CPU share, losses,
 //!    worst queue fill.
 //!
-//! Set `SLED_BENCH_SECONDS` to change the length of each paced run (default 3 s), and
-//! `SLED_BENCH_ONLY=daq` to run part 4 alone.
+//! Part 4 runs the DAQ in JSON (the encoding before 2026-12-20) and in protobuf blocks (now
+//! the default) in the same process, and counts what is in each file afterwards.
+//!
+//! Set `SLED_BENCH_SECONDS` to change the length of each paced run (default 3 s),
+//! `SLED_BENCH_ONLY=daq` to run part 4 alone, and `SLED_BENCH_DAQ_QUEUE` to give part 4's
+//! paced receive queue more items than the host's 65 536.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
@@ -394,8 +398,23 @@ const DAQ_GROUPS: usize = DAQ_CHANNELS / DAQ_GROUP;
 /// `seconds` of a 256-channel, 20 kHz crash DAQ in real time: every millisecond, 20 sample
 /// times of 16 group rows and 10 frames on each of the 16 buses, pushed by one producer
 /// (drop on full, as the host's receive thread), paced by absolute 1 ms deadlines.
-fn crash_daq_run(dir: &Path, id: &str, compression: Compression, seconds: f64, paced: bool) {
-    let mut rec = Recorder::create(dir, &spec(id), options(compression)).unwrap();
+fn crash_daq_run(
+    dir: &Path,
+    id: &str,
+    encoding: Encoding,
+    compression: Compression,
+    seconds: f64,
+    paced: bool,
+) {
+    let mut rec = Recorder::create(
+        dir,
+        &spec(id),
+        RecordOptions {
+            encoding,
+            ..options(compression)
+        },
+    )
+    .unwrap();
     let mut groups = Vec::new();
     let mut buses = Vec::new();
     for g in 0..DAQ_GROUPS {
@@ -420,7 +439,13 @@ fn crash_daq_run(dir: &Path, id: &str, compression: Compression, seconds: f64, p
     // its CPU per second of data is the share of a core it needs in real time, whatever the
     // machine's load; paced, as the host runs, drop on full.
     let mut rx = if paced {
-        rec.producer("can-rx").unwrap()
+        // SLED_BENCH_DAQ_QUEUE: the receive queue's items (default 65 536, the host's).
+        let capacity = std::env::var("SLED_BENCH_DAQ_QUEUE")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(1 << 16);
+        rec.producer_with("can-rx", capacity, Backpressure::Drop)
+            .unwrap()
     } else {
         rec.producer_with("can-rx", 1 << 16, Backpressure::Wait)
             .unwrap()
@@ -490,11 +515,26 @@ fn crash_daq_run(dir: &Path, id: &str, compression: Compression, seconds: f64, p
         .zip(cpu0)
         .map(|(b, a)| b - a);
     let done = rec.finish(Outcome::Completed).unwrap();
+    // Count what is in the file: every sample of every channel, every frame.
+    let r = Record::open(&done.path).unwrap();
+    let samples_in_file: u64 = r.signals().iter().map(|s| s.messages).sum();
+    let frames_in_file: u64 = r
+        .topics()
+        .iter()
+        .filter(|t| t.kind == "can")
+        .map(|t| t.messages)
+        .sum();
+    let messages_in_file = r.integrity().messages;
+    drop(r);
     let _ = std::fs::remove_file(&done.path);
+    let in_file = format!(
+        "in the file {samples_in_file} of {} samples and {frames_in_file} of {frames} frames ({messages_in_file} messages)",
+        rows * DAQ_GROUP as u64
+    );
     let data_s = ticks as f64 / 1000.0;
     if !paced {
         println!(
-            "  unpaced, {compression:?}: {:.1} s of DAQ data in {wall:.2} s; writer CPU {} per s of data, {:.1} MB per s of data, lost {}",
+            "  unpaced, {encoding:?}, {compression:?}: {:.1} s of DAQ data in {wall:.2} s; writer CPU {} per s of data, {:.1} MB per s of data, lost {}; {in_file}",
             data_s,
             cpu.map_or("n/a".into(), |c| format!(
                 "{:.3} s ({:.0} % of a core)",
@@ -513,7 +553,7 @@ fn crash_daq_run(dir: &Path, id: &str, compression: Compression, seconds: f64, p
         .collect::<Vec<_>>()
         .join(", ");
     println!(
-        "  {compression:?}: {:>8.0} samples/s, {:>7.0} rows/s, {:>7.0} frames/s, {:>6.1} MB/s to disk, writer CPU {}, lost {} of {}, worst queue fill {fill} (producer ticks > 2 ms late: {late_ticks})",
+        "  paced, {encoding:?}, {compression:?}: {:>8.0} samples/s, {:>7.0} rows/s, {:>7.0} frames/s, {:>6.1} MB/s to disk, writer CPU {}, lost {} of {}, worst queue fill {fill} (producer ticks > 2 ms late: {late_ticks}); {in_file}",
         rows as f64 * DAQ_GROUP as f64 / wall,
         rows as f64 / wall,
         frames as f64 / wall,
@@ -601,16 +641,31 @@ fn crash_daq(dir: &Path, seconds: f64) {
         "4. crash DAQ paced in real time: {DAQ_CHANNELS} channels at {} kHz in {DAQ_GROUPS} groups, with their CAN FD frames, {seconds:.1} s:",
         DAQ_RATE_HZ / 1000
     );
-    for (label, compression) in [
-        ("zstd1", Compression::Zstd { level: 1 }),
-        ("lz4", Compression::Lz4),
-        ("none", Compression::None),
+    // Before (JSON, the encoding of records until 2026-12-20) and after (protobuf blocks), in
+    // the same process.
+    for (label, encoding, compression) in [
+        ("json-zstd1", Encoding::Json, Compression::Zstd { level: 1 }),
+        (
+            "pb-zstd1",
+            Encoding::Protobuf,
+            Compression::Zstd { level: 1 },
+        ),
+        ("pb-lz4", Encoding::Protobuf, Compression::Lz4),
+        ("pb-none", Encoding::Protobuf, Compression::None),
     ] {
-        crash_daq_run(dir, &format!("daq-u-{label}"), compression, 1.0, false);
+        crash_daq_run(
+            dir,
+            &format!("daq-u-{label}"),
+            encoding,
+            compression,
+            1.0,
+            false,
+        );
     }
     crash_daq_run(
         dir,
-        "daq-p-zstd1",
+        "daq-p-pb-zstd1",
+        Encoding::Protobuf,
         Compression::Zstd { level: 1 },
         seconds,
         true,

@@ -70,13 +70,29 @@ with open(record, "rb") as f:
         if ch.metadata.get("sledctl.signal_kind") == "measured":
             for s in json.loads(ch.metadata["sledctl.signals"]):
                 meta[s["name"]] = (ch.topic, s["field"], s["unit"], s.get("metadata", {}))
+    # JSON rows (one a message), or protobuf blocks of rows decoded with the schema in the
+    # file (mcap-protobuf-support, as Foxglove does).
+    from mcap_protobuf.decoder import DecoderFactory
+    decoders = {}
     for schema, ch, msg in r.iter_messages(log_time_order=True):
         if ch.metadata.get("sledctl.signal_kind") != "measured":
             continue
-        row = json.loads(msg.data)
+        if ch.message_encoding == "protobuf":
+            if ch.id not in decoders:
+                decoders[ch.id] = DecoderFactory().decoder_for("protobuf", schema)
+            m = decoders[ch.id](msg.data)
+            t, times = m.block_t0_ns, []
+            for dt in m.block_dt_ns:
+                t += dt
+                times.append(t)
+            rows = [(tk, {f.name: getattr(m, f.name)[k] for f in m.DESCRIPTOR.fields
+                          if not f.name.startswith("block_")}) for k, tk in enumerate(times)]
+        else:
+            rows = [(msg.log_time, json.loads(msg.data))]
         for name, (topic, field, unit, md) in meta.items():
             if topic == ch.topic:
-                series.setdefault(name, []).append(((msg.log_time - origin) / 1e9, row[field]))
+                for tk, row in rows:
+                    series.setdefault(name, []).append(((tk - origin) / 1e9, row[field]))
 
 CLASS = {"A": 1000, "B": 600, "C": 180, "D": 60}
 iso = Isomme().read(folder)
