@@ -111,7 +111,7 @@ pub fn info_text(rec: &Record) -> String {
         let _ = writeln!(
             out,
             "  {:w$}  {:8}  {:14}  {:wt$}  {:>9}  {:>9}  {:>9}",
-            "channel", "unit", "kind", "topic", "messages", "from", "to"
+            "channel", "unit", "kind", "topic", "samples", "from", "to"
         );
         for s in &signals {
             let _ = writeln!(

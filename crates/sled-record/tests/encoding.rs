@@ -265,3 +265,75 @@ fn python_decodes_the_protobuf_blocks_and_frames_to_the_values_written() {
         assert_eq!(got.6, hex);
     }
 }
+
+#[test]
+fn a_256_channel_20_khz_daq_with_its_frames_records_every_sample() {
+    // The crash DAQ of issue 14 at full rate for 100 ms of log time (not paced: the producer
+    // waits for room, so the test is about what the file holds, not about speed): 16 groups
+    // of 16 channels and one CAN FD bus per group, each frame two sample times of 16 counts.
+    const GROUPS: usize = 16;
+    const RATE_HZ: u64 = 20_000;
+    const SAMPLES: u64 = 2_000;
+    let dir = tempfile::tempdir().unwrap();
+    let mut rec = Recorder::create(dir.path(), &spec("daq256"), fast_options()).unwrap();
+    let mut groups = Vec::new();
+    let mut buses = Vec::new();
+    for g in 0..GROUPS {
+        let signals: Vec<Signal> = (0..16)
+            .map(|k| Signal::new(format!("ch{:03}", g * 16 + k), "g"))
+            .collect();
+        groups.push(
+            rec.add_group(SignalKind::Measured, &format!("daq{g:02}"), &signals)
+                .unwrap(),
+        );
+        buses.push(rec.add_can_bus(&format!("daq{g:02}")).unwrap());
+    }
+    let mut p = rec.producer_with("rx", 1 << 12, Backpressure::Wait).unwrap();
+    let count = |n: u64, c: usize| ((n * 31 + c as u64 * 977) % 4096) as i16 - 2048;
+    let scale = |c: usize| 0.001 + 0.000_37 * c as f64;
+    let dt_ns = 1_000_000_000 / RATE_HZ;
+    let mut data = [[0u8; 64]; GROUPS];
+    for n in 0..SAMPLES {
+        let t = ORIGIN_NS + n * dt_ns;
+        for g in 0..GROUPS {
+            let row: Vec<f64> = (0..16)
+                .map(|k| f64::from(count(n, g * 16 + k)) * scale(g * 16 + k))
+                .collect();
+            p.push_row(groups[g], t, &row).unwrap();
+            let half = (n % 2) as usize * 32;
+            for k in 0..16 {
+                data[g][half + 2 * k..half + 2 * k + 2]
+                    .copy_from_slice(&count(n, g * 16 + k).to_le_bytes());
+            }
+            if n % 2 == 1 {
+                let f = CanFrame::new(0x400 + g as u32, FrameFlags::FD, &data[g], t + 5_000);
+                p.push_frame(buses[g], t + 5_000, &f).unwrap();
+            }
+        }
+    }
+    let done = rec.finish(Outcome::Completed).unwrap();
+    assert_eq!(done.lost_messages, 0);
+    let r = Record::open(&done.path).unwrap();
+    assert!(r.integrity().is_whole(), "{:?}", r.integrity());
+    assert_eq!(r.signals().len(), 256);
+    for g in 0..GROUPS {
+        let series = r.group_series(&format!("/measured/daq{g:02}")).unwrap();
+        for (k, s) in series.iter().enumerate() {
+            let c = g * 16 + k;
+            assert_eq!(s.values.len() as u64, SAMPLES, "ch{c:03}");
+            for n in 0..SAMPLES {
+                assert_eq!(s.time_s[n as usize], (n * dt_ns) as f64 / 1e9);
+                assert_eq!(s.values[n as usize], f64::from(count(n, c)) * scale(c));
+            }
+        }
+        // The frames carry the same counts.
+        let frames = r.can_frames(Some(&format!("daq{g:02}")));
+        assert_eq!(frames.len() as u64, SAMPLES / 2);
+        for (j, f) in frames.iter().enumerate() {
+            let n = 2 * j as u64;
+            let got = i16::from_le_bytes([f.frame.data[2], f.frame.data[3]]);
+            assert_eq!(got, count(n, g * 16 + 1));
+        }
+    }
+    assert_python_agrees(&[&done.path]);
+}
