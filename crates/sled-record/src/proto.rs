@@ -10,8 +10,8 @@
 //!   first row's log time (`block_t0_ns`, also the message's log time), each row's time as
 //!   the difference from the row before (`block_dt_ns`, zigzag varints; 0 for the first), and
 //!   one packed `repeated double` per signal, named as the signal, in its unit. A group
-//!   sampled at 1 kHz or slower gets one row per message (so Foxglove plots every sample at
-//!   its own time); a 20 kHz DAQ gets 20 rows per message, a hundredth of the messages.
+//!   sampled at 2 kHz or slower gets one row per message (so Foxglove plots every sample at
+//!   its own time); a 20 kHz DAQ gets 10 rows per message (the default 0.5 ms).
 //! - A **CAN frame** is one message per frame: `bus_time_ns`, `id`, the flags as booleans and
 //!   `data` as bytes (the field names of the JSON encoding, `bus_time` as ns).
 //!
@@ -153,7 +153,7 @@ fn push_varint(buf: &mut Vec<u8>, mut v: u64) {
 }
 
 fn push_tag(buf: &mut Vec<u8>, number: u32, wire: u32) {
-    push_varint(buf, u64::from(number << 3 | wire));
+    push_varint(buf, u64::from((number << 3) | wire));
 }
 
 fn zigzag(v: i64) -> u64 {

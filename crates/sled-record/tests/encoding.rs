@@ -27,10 +27,10 @@ fn row(k: u64) -> [f64; 3] {
 
 fn frame(k: u64) -> CanFrame {
     let t = ORIGIN_NS + k * MS;
-    let data: Vec<u8> = (0..if k % 2 == 0 { 8 } else { 64 })
+    let data: Vec<u8> = (0..if k.is_multiple_of(2) { 8 } else { 64 })
         .map(|i| (i as u64 * 7 + k) as u8)
         .collect();
-    let flags = if k % 2 == 0 {
+    let flags = if k.is_multiple_of(2) {
         FrameFlags::empty()
     } else {
         FrameFlags::FD | FrameFlags::BRS
@@ -78,8 +78,11 @@ fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/json-v1.mcap")
 }
 
+/// A channel's name, times and values (as bits, so NaN compares).
+type Channel = (String, Vec<f64>, Vec<u64>);
+
 /// Series and frames, with NaN made comparable (its bits).
-fn content(r: &Record) -> (Vec<(String, Vec<f64>, Vec<u64>)>, Vec<FrameRecord>) {
+fn content(r: &Record) -> (Vec<Channel>, Vec<FrameRecord>) {
     let mut series = Vec::new();
     for name in ["sled_accel", "sled_velocity", "sled_position", "belt_load"] {
         let s = r.series(name).unwrap();
@@ -190,10 +193,13 @@ struct PySeries {
     v: Vec<f64>,
 }
 
+/// log time, bus time, id, fd, brs, tx, data as hex.
+type PyFrame = (u64, u64, u32, bool, bool, bool, String);
+
 #[derive(serde::Deserialize)]
 struct PyDecoded {
     signals: BTreeMap<String, PySeries>,
-    frames: BTreeMap<String, Vec<(u64, u64, u32, bool, bool, bool, String)>>,
+    frames: BTreeMap<String, Vec<PyFrame>>,
 }
 
 #[test]
@@ -232,9 +238,9 @@ fn python_decodes_the_protobuf_blocks_and_frames_to_the_values_written() {
     }
     let done = rec.finish(Outcome::Completed).unwrap();
     assert_eq!(done.lost_messages, 0);
-    // Blocks of 1 ms: 20 rows a message, 30 messages a group.
+    // Blocks of 0.5 ms: 10 rows a message, 60 messages a group.
     let r = Record::open(&done.path).unwrap();
-    assert_eq!(r.topic("/measured/daq0").unwrap().messages, 30);
+    assert_eq!(r.topic("/measured/daq0").unwrap().messages, 60);
     assert_eq!(r.find_signal("ch000").unwrap().messages, 600);
 
     let out = sled_testkit::run_python(PY_DECODE, &[done.path.to_str().unwrap()]);
@@ -288,7 +294,9 @@ fn a_256_channel_20_khz_daq_with_its_frames_records_every_sample() {
         );
         buses.push(rec.add_can_bus(&format!("daq{g:02}")).unwrap());
     }
-    let mut p = rec.producer_with("rx", 1 << 12, Backpressure::Wait).unwrap();
+    let mut p = rec
+        .producer_with("rx", 1 << 12, Backpressure::Wait)
+        .unwrap();
     let count = |n: u64, c: usize| ((n * 31 + c as u64 * 977) % 4096) as i16 - 2048;
     let scale = |c: usize| 0.001 + 0.000_37 * c as f64;
     let dt_ns = 1_000_000_000 / RATE_HZ;

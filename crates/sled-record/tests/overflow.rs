@@ -82,7 +82,7 @@ fn queue_overflow_is_counted_per_channel_recorded_as_an_event_and_in_the_outcome
     let r = Record::open(&done.path).unwrap();
     // What got through is there; what did not is accounted for, per channel.
     assert_eq!(r.topic("/can/can0").unwrap().messages, ok_frames);
-    // Rows 10 µs apart go in blocks of 1 ms: the samples are what got through.
+    // Rows 10 µs apart go in blocks of 0.5 ms: the samples are what got through.
     assert_eq!(r.find_signal("accel").unwrap().messages, ok_rows);
     assert_eq!(r.series("accel").unwrap().values.len() as u64, ok_rows);
     assert_eq!(r.lost_messages(), lost_frames + lost_rows);

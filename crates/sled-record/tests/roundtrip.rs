@@ -245,9 +245,9 @@ fn every_channel_type_round_trips_through_our_reader_and_python_mcap() {
     let expected: BTreeMap<String, u64> = [
         ("/can/can0", 1600),
         ("/measured/sled", 400),
-        // 800 samples each at 2 kHz: blocks of 1 ms, two samples a message.
-        ("/measured/belt_load", 400),
-        ("/measured/daq/node1", 400),
+        // 800 samples each at 2 kHz: one a block (blocks of 0.5 ms).
+        ("/measured/belt_load", 800),
+        ("/measured/daq/node1", 800),
         ("/command/setpoint", 400),
         ("/control/timing", 400),
         ("/sim/prediction/loads", 300),

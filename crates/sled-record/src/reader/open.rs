@@ -21,6 +21,9 @@ use crate::error::{RecordError, Result};
 use crate::names::*;
 use crate::types::{RecordSpec, SignalKind};
 
+/// A block message's rows: how many, and the first and last row's log time (ns).
+type BlockRows = (u64, u64, u64);
+
 struct ChannelDef {
     topic: String,
     schema_id: u16,
@@ -267,7 +270,7 @@ impl Record {
                     }
                     let mut found_channels: Vec<(u16, ChannelDef)> = Vec::new();
                     let mut found_schemas: Vec<(u16, String)> = Vec::new();
-                    let mut msgs: Vec<(u16, u64, Option<(u64, u64, u64)>)> = Vec::new();
+                    let mut msgs: Vec<(u16, u64, Option<BlockRows>)> = Vec::new();
                     let mut special: Vec<(u16, Vec<u8>)> = Vec::new();
                     let is_special =
                         |id: u16, chans: &HashMap<u16, ChannelDef>, found: &[(u16, ChannelDef)]| {

@@ -61,8 +61,9 @@ pub struct RecordOptions {
     /// How signal groups and CAN frames are encoded.
     pub encoding: Encoding,
     /// With [`Encoding::Protobuf`]: a group's rows within this much log time of a block's
-    /// first row go in that block (one message). 1 ms keeps every row of a 1 kHz group in a
-    /// message of its own, and puts 20 rows of a 20 kHz DAQ in one.
+    /// first row go in that block (one message). 0.5 ms keeps every row of a 1 kHz group in
+    /// a message of its own even with up to 0.5 ms of jitter in its times (Foxglove then plots
+    /// each sample at its own time), and puts 10 rows of a 20 kHz DAQ in one.
     pub block_interval: Duration,
     /// With [`Encoding::Protobuf`]: the most rows one block holds.
     pub max_block_rows: usize,
@@ -81,7 +82,7 @@ impl Default for RecordOptions {
             fallback_dir: None,
             max_memory_bytes: DEFAULT_MAX_MEMORY_BYTES,
             encoding: Encoding::Protobuf,
-            block_interval: Duration::from_millis(1),
+            block_interval: Duration::from_micros(500),
             max_block_rows: 1024,
         }
     }
