@@ -245,6 +245,7 @@ fn every_channel_type_round_trips_through_our_reader_and_python_mcap() {
     let expected: BTreeMap<String, u64> = [
         ("/can/can0", 1600),
         ("/measured/sled", 400),
+        // 800 samples each at 2 kHz: one a block (blocks of 0.5 ms).
         ("/measured/belt_load", 800),
         ("/measured/daq/node1", 800),
         ("/command/setpoint", 400),
@@ -638,9 +639,10 @@ print(json.dumps([[c.message_start_time, c.message_end_time, c.uncompressed_size
         .count();
     assert!((8..=10).contains(&sparse), "2 s of data in {sparse} chunks");
     let dense = with_data.len() - sparse;
+    // 5000 frames of 31 + 80 bytes (protobuf) in chunks of 64 KiB.
     assert!(
-        dense >= 20,
-        "5000 frames of ~330 bytes in {dense} chunks of 64 KiB"
+        dense >= 8,
+        "5000 frames of ~110 bytes in {dense} chunks of 64 KiB"
     );
     assert_python_agrees(&[&done.path]);
 }
