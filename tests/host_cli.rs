@@ -134,6 +134,15 @@ fn mock_rig() -> PathBuf {
             1,
             "the mock sled's watchdog moved"
         );
+        // The copy lives elsewhere: its sensor file by its full path.
+        let sensors = root().join("rig-config/sensors/mock.toml");
+        let file = "file = \"../sensors/mock.toml\"";
+        assert_eq!(
+            tolerant.matches(file).count(),
+            1,
+            "the mock rig's sensor file moved"
+        );
+        tolerant = tolerant.replace(file, &format!("file = {:?}", sensors.display().to_string()));
         let path =
             std::env::temp_dir().join(format!("sledctl-host-cli-{}-mock.toml", std::process::id()));
         std::fs::write(&path, tolerant).unwrap();

@@ -335,6 +335,12 @@ fn a_fault_in_the_rig_file_acts_like_one_on_the_command_line() {
         .unwrap()
         .replace("faults = []", r#"faults = ["dummy_daq:silent@50ms"]"#);
     assert!(text.contains("dummy_daq:silent@50ms"));
+    // The copy lives elsewhere: its sensor file by its full path.
+    let sensors =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../rig-config/sensors/mock.toml");
+    let file = "file = \"../sensors/mock.toml\"";
+    assert!(text.contains(file), "the mock rig's sensor file moved");
+    let text = text.replace(file, &format!("file = {:?}", sensors.display().to_string()));
     let path = std::env::temp_dir().join(format!("mock-rig-fault-{}.toml", std::process::id()));
     std::fs::write(&path, text).unwrap();
     let rig = sled_config::load::load_rig(&path).unwrap();
