@@ -324,14 +324,21 @@ pub struct CorridorTask {
 }
 
 impl CorridorTask {
-    /// Starts computing `plan`'s corridor on a worker of its own: one
-    /// rayon thread at nice [`CORRIDOR_NICE`], so a real-time shot's
-    /// receive thread and supervisor keep their cores.
-    pub fn spawn(plan: &Plan, opts: CorridorOptions) -> Result<CorridorTask> {
+    /// Starts computing `plan`'s corridor on a worker of its own. Beside a
+    /// running real-time shot (`beside_shot`): one rayon thread at nice
+    /// [`CORRIDOR_NICE`], so the shot's receive thread and supervisor keep
+    /// their cores. Otherwise (it is waited for before anything runs: the
+    /// operator's confirmation, a co-simulated shot) on every core at the
+    /// default priority, so nobody waits longer than needed (at nice 10 on
+    /// a busy machine a co-simulated demo waited 7–10 s for it).
+    pub fn spawn(plan: &Plan, opts: CorridorOptions, beside_shot: bool) -> Result<CorridorTask> {
         // Refused here, before anything runs, when the plan's seat or the
         // sample count cannot give a corridor.
         let job = Job::of(plan, opts)?;
         let worker = Worker::spawn("corridor", move |_stop| -> Result<Corridor> {
+            if !beside_shot {
+                return job.run();
+            }
             // Best effort: at the default priority the corridor is only
             // less polite.
             let _ = crate::rt::lower_this_thread_priority(CORRIDOR_NICE);
@@ -446,11 +453,11 @@ mod tests {
     #[test]
     fn the_task_computes_the_same_corridor_on_its_own_thread() {
         let plan = Plan::build(standard_request()).unwrap();
-        let task = CorridorTask::spawn(&plan, opts(8, 3)).unwrap();
+        let task = CorridorTask::spawn(&plan, opts(8, 3), true).unwrap();
         let here = Corridor::compute(&plan, opts(8, 3)).unwrap();
         assert_eq!(task.wait().unwrap().meta(), here.meta());
         // Too few samples is refused when it runs, as a corridor error.
-        let e = CorridorTask::spawn(&plan, opts(1, 3))
+        let e = CorridorTask::spawn(&plan, opts(1, 3), false)
             .unwrap()
             .wait()
             .unwrap_err();

@@ -114,16 +114,19 @@ fn run_shot_on(
 ) -> Result<ShotResult> {
     // The corridor starts first, so it computes while the operator reads
     // the plan and while the rig is connected and checked.
+    // Waited for before anything runs (the confirmation, a co-simulated
+    // shot), or taken when ready beside a real-time one.
+    let beside_shot = opts.yes && world.is_none();
     let task = opts
         .corridor
-        .map(|c| CorridorTask::spawn(plan, c))
+        .map(|c| CorridorTask::spawn(plan, c, beside_shot))
         .transpose()?;
     obs.plan(plan);
     // The operator sees the bands before confirming; a co-simulated shot
     // takes them at its start, so its record does not depend on how fast
     // the machine computed them.
     let mut corridor = match task {
-        Some(t) if !opts.yes || world.is_some() => CorridorSlot::Ready {
+        Some(t) if !beside_shot => CorridorSlot::Ready {
             result: t.wait(),
             shown: false,
         },
