@@ -251,8 +251,11 @@ fn interface_going_down_is_an_error_not_a_hang() {
     };
     let s = Arc::new(s);
     let rx = Arc::clone(&s);
+    // The bound is for a hang, not for speed: under qemu without KVM
+    // (scripts/vcan-vm) `ip link set down` alone has taken seconds, and a
+    // 5 s bound failed once in CI with the error still to come.
     let receiver = std::thread::spawn(move || {
-        let deadline = Instant::now() + Duration::from_secs(5);
+        let deadline = Instant::now() + Duration::from_secs(60);
         while Instant::now() < deadline {
             match rx.recv_timeout(Duration::from_secs(1)) {
                 Ok(_) => continue,
@@ -266,7 +269,7 @@ fn interface_going_down_is_an_error_not_a_hang() {
     let err = receiver
         .join()
         .unwrap()
-        .expect("the receiver saw no error within 5 s");
+        .expect("the receiver saw no error within 60 s");
     assert!(
         matches!(
             err,
