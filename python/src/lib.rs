@@ -445,38 +445,12 @@ fn filter_cfc_raw<'py>(
             corner_tolerance,
         }
     } else {
-        let extension = match padding {
-            "odd" => Extension::Odd,
-            "even" => Extension::Even,
-            "constant" => Extension::Constant,
-            "none" => Extension::None,
-            o => {
-                return Err(Fail::Value(format!(
-                    "padding=`{o}`: expected odd, even, constant or none"
-                ))
-                .into());
-            }
-        };
-        let start = match start {
-            "steady" => StartUp::SteadyState,
-            "rest" => StartUp::Rest,
-            "mean-of-ten" => StartUp::MeanOfFirstTen,
-            o => {
-                return Err(Fail::Value(format!(
-                    "start=`{o}`: expected steady, rest or mean-of-ten"
-                ))
-                .into());
-            }
-        };
-        let convention = match convention {
-            "j211" => Convention::SaeJ211,
-            "iso6487" => Convention::Iso6487,
-            o => {
-                return Err(
-                    Fail::Value(format!("convention=`{o}`: expected j211 or iso6487")).into(),
-                );
-            }
-        };
+        let named =
+            |what: &str, text: &str, why: String| Fail::Value(format!("{what}=`{text}`: {why}"));
+        let extension = Extension::parse(padding).map_err(|why| named("padding", padding, why))?;
+        let start = StartUp::parse(start).map_err(|why| named("start", start, why))?;
+        let convention =
+            Convention::parse(convention).map_err(|why| named("convention", convention, why))?;
         FilterOptions {
             convention,
             ends: EndTreatment {

@@ -90,6 +90,17 @@ pub enum Convention {
 }
 
 impl Convention {
+    /// The names, as `sledctl filter --convention` spells them.
+    pub const NAMES: [(&'static str, Convention); 2] = [
+        ("j211", Convention::SaeJ211),
+        ("iso6487", Convention::Iso6487),
+    ];
+
+    /// The convention of a name (`j211`); the error lists the names.
+    pub fn parse(text: &str) -> std::result::Result<Convention, String> {
+        by_name(&Self::NAMES, text)
+    }
+
     /// The factor k.
     pub fn factor(self) -> f64 {
         match self {
@@ -318,6 +329,35 @@ pub enum Extension {
     Constant,
 }
 
+/// A value of one of these option enums by its name (`sledctl filter`'s
+/// and the Python package's spelling); the error lists the names.
+fn by_name<T: Copy>(names: &[(&str, T)], text: &str) -> std::result::Result<T, String> {
+    names
+        .iter()
+        .find(|(n, _)| *n == text)
+        .map(|(_, v)| *v)
+        .ok_or_else(|| {
+            let all: Vec<&str> = names.iter().map(|(n, _)| *n).collect();
+            let (last, rest) = all.split_last().map_or(("", &[][..]), |(l, r)| (*l, r));
+            format!("expected {} or {last}", rest.join(", "))
+        })
+}
+
+impl Extension {
+    /// The names, as `sledctl filter --padding` spells them.
+    pub const NAMES: [(&'static str, Extension); 4] = [
+        ("odd", Extension::Odd),
+        ("even", Extension::Even),
+        ("constant", Extension::Constant),
+        ("none", Extension::None),
+    ];
+
+    /// The extension of a name (`odd`); the error lists the names.
+    pub fn parse(text: &str) -> std::result::Result<Extension, String> {
+        by_name(&Self::NAMES, text)
+    }
+}
+
 /// How many samples each end is extended by.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -381,6 +421,20 @@ pub enum StartUp {
     /// recursion run from the third sample, as ISO 6487's example algorithm
     /// (as `pyisomme` 1.1.0 implements it).
     MeanOfFirstTen,
+}
+
+impl StartUp {
+    /// The names, as `sledctl filter --start` spells them.
+    pub const NAMES: [(&'static str, StartUp); 3] = [
+        ("steady", StartUp::SteadyState),
+        ("rest", StartUp::Rest),
+        ("mean-of-ten", StartUp::MeanOfFirstTen),
+    ];
+
+    /// The start-up of a name (`steady`); the error lists the names.
+    pub fn parse(text: &str) -> std::result::Result<StartUp, String> {
+        by_name(&Self::NAMES, text)
+    }
 }
 
 /// The end treatment: extension, its length, and the start-up of each pass.
@@ -813,5 +867,35 @@ mod tests {
             vec![1.0, 1.0, 1.0, 2.0, 4.0, 8.0, 8.0, 8.0]
         );
         assert_eq!(extend(&x, Extension::None, 0), x.to_vec());
+    }
+}
+
+#[cfg(test)]
+mod option_names {
+    use super::*;
+
+    #[test]
+    fn every_option_name_parses_to_its_value_and_an_unknown_one_lists_them() {
+        for (n, v) in Extension::NAMES {
+            assert_eq!(Extension::parse(n), Ok(v));
+        }
+        for (n, v) in StartUp::NAMES {
+            assert_eq!(StartUp::parse(n), Ok(v));
+        }
+        for (n, v) in Convention::NAMES {
+            assert_eq!(Convention::parse(n), Ok(v));
+        }
+        assert_eq!(
+            Extension::parse("mirror"),
+            Err("expected odd, even, constant or none".to_string())
+        );
+        assert_eq!(
+            StartUp::parse(""),
+            Err("expected steady, rest or mean-of-ten".to_string())
+        );
+        assert_eq!(
+            Convention::parse("J211"),
+            Err("expected j211 or iso6487".to_string())
+        );
     }
 }
