@@ -312,3 +312,84 @@ fn uncertainty_refuses_fewer_than_two_samples_and_a_seed_alone() {
     );
     fails_with(&["sim", "--seed", "3"], &["--uncertainty"]);
 }
+
+/// A test file's `[uncertainty]` is what `--uncertainty` varies: an input it
+/// widens changes the bands, one it adds shows in the sensitivity, and the
+/// JSON otherwise keeps its keys.
+#[test]
+fn a_test_files_uncertainty_section_replaces_and_extends_the_shipped_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let standard = std::fs::read_to_string(
+        sled_testkit::workspace_root().join("rig-config/tests/standard.toml"),
+    )
+    .unwrap();
+    let path = dir.path().join("wide.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "{standard}\n[uncertainty.ELB]\ndistribution = \"uniform\"\nlow = \"1 in\"\nhigh = \"10 in\"\n\
+             [uncertainty.U]\ndistribution = \"uniform\"\nlow = 0.5\nhigh = 0.9\nreason = \"cushion cover varies\"\n"
+        ),
+    )
+    .unwrap();
+    let file = path.to_str().unwrap();
+    let shipped = json(&["sim", "--json", "--uncertainty", "24", "--seed", "5"]);
+    let own = json(&[
+        "sim",
+        "--json",
+        "--test",
+        file,
+        "--uncertainty",
+        "24",
+        "--seed",
+        "5",
+    ]);
+    assert_eq!(
+        shipped["peaks"], own["peaks"],
+        "the nominal run is the same"
+    );
+    assert_ne!(
+        shipped["uncertainty"]["peaks"], own["uncertainty"]["peaks"],
+        "a wider ELB and a varied U move the bands"
+    );
+    let codes = |v: &serde_json::Value| -> Vec<String> {
+        v["uncertainty"]["sensitivity"]["belt_load_lbf"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["code"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert!(!codes(&shipped).contains(&"U".to_string()));
+    assert!(codes(&own).contains(&"U".to_string()), "{:?}", codes(&own));
+    assert!(codes(&own).contains(&"ELB".to_string()));
+}
+
+/// A written distribution that cannot reach the value the prediction uses
+/// is refused, naming the file, line and field.
+#[test]
+fn an_uncertainty_section_that_excludes_the_prediction_is_refused_where_it_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let standard = std::fs::read_to_string(
+        sled_testkit::workspace_root().join("rig-config/tests/standard.toml"),
+    )
+    .unwrap();
+    let lines = standard.lines().count();
+    let path = dir.path().join("narrow.toml");
+    std::fs::write(
+        &path,
+        format!("{standard}[uncertainty.ELB]\ndistribution = \"uniform\"\nlow = \"6 in\"\nhigh = \"8 in\"\n"),
+    )
+    .unwrap();
+    let file = path.to_str().unwrap();
+    fails_with(
+        &["sim", "--test", file, "--uncertainty", "8"],
+        &[
+            &format!(
+                "{file}:{}:1: uncertainty.ELB: the prediction uses ELB = 5 in",
+                lines + 1
+            ),
+            "outside this distribution (uniform 6 to 8 in)",
+        ],
+    );
+}

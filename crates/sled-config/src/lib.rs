@@ -39,7 +39,7 @@ pub use seat::SeatPreset;
 pub use sensor::{Sensor, SensorFile, SensorKind, UsedSensor};
 pub use source::Source;
 pub use test_def::{LoadLimiter, PulseRef, SeatRef, TestConfig};
-pub use uncertainty::{Distribution, Reading, UncertainInput, UncertaintySpec};
+pub use uncertainty::{Distribution, Reading, UncertainInput, UncertaintySpec, Written};
 
 use sled_pulse::Catalog;
 use walk::{Ctx, Table, parse_document};

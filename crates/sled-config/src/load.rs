@@ -304,10 +304,18 @@ fn check_test_refs(
         out.push(diag(src.name(), line, col, &format!("test.{key}"), summary));
         out.extend(inner);
     };
-    if let SeatRef::File(_) = &test.seat
-        && let Err(e) = resolve_seat(&test.seat, base)
-    {
-        report("seat", "the seat preset file", e, &mut out);
+    match resolve_seat(&test.seat, base) {
+        Err(e) => report("seat", "the seat preset file", e, &mut out),
+        // The seat's and the test's `[uncertainty]` must hold the value
+        // the prediction uses, which only the two together say.
+        Ok(seat) => {
+            if let Ok((params, scenario)) = test.model_inputs(&seat)
+                && let Err(ConfigError::Invalid(d)) =
+                    crate::uncertainty::resolve(&params, &scenario, &test.uncertainty_layers(&seat))
+            {
+                out.extend(d);
+            }
+        }
     }
     if let PulseRef::File(f) = &test.pulse
         && let Err(e) = resolve_pulse(f, catalog, base)

@@ -34,6 +34,9 @@ pub struct SeatPreset {
     pub source: String,
     /// Code → value in [`CodeSpec::unit`].
     pub values: BTreeMap<&'static str, f64>,
+    /// The preset's `[uncertainty]`: distributions that replace or extend
+    /// the shipped ones for this seat (`crate::uncertainty::resolve`).
+    pub uncertainty: Option<crate::UncertaintySpec>,
 }
 
 impl SeatPreset {
@@ -52,6 +55,7 @@ impl SeatPreset {
                 .iter()
                 .map(|s| (s.code, s.value(col)))
                 .collect(),
+            uncertainty: None,
         }
     }
 
@@ -191,17 +195,17 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<SeatPr
         }
         None => ok = false,
     }
-    // The seat's uncertain readings: checked here, handed out by
-    // `parse_uncertainty`.
-    let uncertainty_ok = crate::uncertainty::parse_section(&mut root, ctx).is_some();
+    let uncertainty = crate::uncertainty::parse_section(&mut root, ctx);
     root.finish(ctx);
-    if !ok || !uncertainty_ok {
+    if !ok {
         return None;
     }
+    let uncertainty = uncertainty?;
     Some(SeatPreset {
         name: name?.value,
         description: description.map(|d| d.value).unwrap_or_default(),
         source: source.map(|s| s.value).unwrap_or_default(),
         values,
+        uncertainty,
     })
 }

@@ -146,6 +146,9 @@ pub struct TestConfig {
     pub acceptance: Option<String>,
     /// Optional limits on simulator outputs, SI.
     pub limits: BTreeMap<SimOutput, f64>,
+    /// The test's `[uncertainty]`: distributions that replace or extend the
+    /// shipped ones and the seat preset's (`crate::uncertainty::resolve`).
+    pub uncertainty: Option<crate::UncertaintySpec>,
 }
 
 impl TestConfig {
@@ -157,6 +160,16 @@ impl TestConfig {
     /// Harness slack in inches (Table I: SH).
     pub fn harness_slack_in(&self) -> f64 {
         self.harness_slack_m / sled_units::constants::INCH_M
+    }
+
+    /// The `[uncertainty]` sections that apply to this test on `preset`,
+    /// least specific first: what `crate::uncertainty::resolve` lays over
+    /// the shipped distributions.
+    pub fn uncertainty_layers<'a>(
+        &'a self,
+        preset: &'a SeatPreset,
+    ) -> [Option<&'a crate::UncertaintySpec>; 2] {
+        [preset.uncertainty.as_ref(), self.uncertainty.as_ref()]
     }
 
     /// The preset with this test's overrides applied.
@@ -378,13 +391,12 @@ pub(crate) fn parse(
         }
         l.finish(ctx);
     }
-    // The test's uncertain readings: checked here, handed out by
-    // `parse_uncertainty`.
-    let uncertainty_ok = crate::uncertainty::parse_section(&mut root, ctx).is_some();
+    let uncertainty = crate::uncertainty::parse_section(&mut root, ctx);
     root.finish(ctx);
-    if !overrides_ok || !limits_ok || !uncertainty_ok {
+    if !overrides_ok || !limits_ok {
         return None;
     }
+    let uncertainty = uncertainty?;
     Some(TestConfig {
         id: id?.value,
         description: description.map(|d| d.value).unwrap_or_default(),
@@ -398,6 +410,7 @@ pub(crate) fn parse(
         harness_slack_m: harness_slack.map_or(0.0, |h| h.value),
         acceptance: acceptance_id,
         limits,
+        uncertainty,
     })
 }
 

@@ -208,7 +208,7 @@ impl Corridor {
                         } else {
                             unit.into()
                         },
-                        distribution: i.distribution.describe(unit),
+                        distribution: i.describe(),
                         reason: i.reason.clone(),
                     }
                 })
@@ -284,7 +284,7 @@ impl Job {
     fn of(plan: &Plan, opts: CorridorOptions) -> Result<Job> {
         let (params, scenario) = plan.req.test.model_inputs(&plan.req.seat)?;
         let pulse = plan.command_pulse();
-        let spec = uncertainty::default_spec(&params, &scenario);
+        let spec = plan.uncertainty.clone();
         let mc = Options {
             samples: opts.samples,
             seed: opts.seed,
@@ -448,6 +448,49 @@ mod tests {
             .unwrap()
             .warnings(&Plan::build(standard_request()).unwrap());
         assert!(quiet.is_empty(), "{quiet:?}");
+    }
+
+    #[test]
+    fn the_test_s_uncertainty_section_is_what_the_corridor_varies_and_the_record_says_so() {
+        let mut req = standard_request();
+        req.test.uncertainty = sled_config::parse_uncertainty(
+            "tests/lab.toml",
+            "[uncertainty.ELB]\ndistribution = \"uniform\"\nlow = \"4 in\"\nhigh = \"9 in\"\n\
+             [uncertainty.U]\ndistribution = \"uniform\"\nlow = 0.6\nhigh = 0.8\nreason = \"cover material\"\n",
+        )
+        .unwrap();
+        let plan = Plan::build(req).unwrap();
+        let meta = Corridor::compute(&plan, opts(12, 9)).unwrap().meta();
+        let input = |code: &str| meta.inputs.iter().find(|i| i.code == code).unwrap();
+        assert_eq!(input("ELB").distribution, "uniform 4 to 9 in");
+        assert_eq!(input("ELB").reason, "set in tests/lab.toml");
+        assert_eq!(input("U").reason, "cover material");
+        // The shipped inputs the file does not name stay.
+        assert!(
+            meta.inputs.iter().any(|i| i.code == "XSE"),
+            "{:?}",
+            meta.inputs
+        );
+        let shipped = Corridor::compute(&Plan::build(standard_request()).unwrap(), opts(12, 9))
+            .unwrap()
+            .meta();
+        assert_eq!(meta.inputs.len(), shipped.inputs.len() + 1);
+        assert_ne!(meta.peaks, shipped.peaks);
+    }
+
+    #[test]
+    fn a_section_that_cannot_hold_the_prediction_refuses_the_plan() {
+        let mut req = standard_request();
+        req.test.uncertainty = sled_config::parse_uncertainty(
+            "tests/lab.toml",
+            "[uncertainty.ELB]\ndistribution = \"uniform\"\nlow = \"6 in\"\nhigh = \"9 in\"\n",
+        )
+        .unwrap();
+        let e = Plan::build(req).unwrap_err().to_string();
+        assert!(
+            e.starts_with("the prediction corridor's inputs: tests/lab.toml:1:1: uncertainty.ELB: the prediction uses ELB = 5 in"),
+            "{e}"
+        );
     }
 
     #[test]

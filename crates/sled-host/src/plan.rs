@@ -104,6 +104,9 @@ pub struct Plan {
     pub token: u32,
     pub model: Model,
     pub prediction: Prediction,
+    /// The distributions the prediction corridor samples: the shipped ones
+    /// with the seat preset's and the test's `[uncertainty]` over them.
+    pub uncertainty: sled_config::UncertaintySpec,
     pub warnings: Vec<String>,
     pub learned: Option<LearnedUse>,
     pub limits: Limits,
@@ -235,6 +238,15 @@ impl Plan {
             hold_end,
         )?;
         warnings.extend(prediction_warnings(&prediction, &channels, &req.test));
+        // What the prediction corridor varies. Checked with the plan, so a
+        // seat or test whose `[uncertainty]` cannot hold the prediction is
+        // refused before anything touches the rig, corridor or not.
+        let uncertainty = sled_config::uncertainty::resolve(
+            model.params(),
+            model.scenario(),
+            &req.test.uncertainty_layers(&req.seat),
+        )
+        .map_err(|e| HostError::config("the prediction corridor's inputs", e.to_string()))?;
 
         // Limits in force during the shot: over-travel a little past the
         // planned travel (and never past the end stop's margin), over-speed
@@ -289,6 +301,7 @@ impl Plan {
             limits,
             acceptance,
             arm_window_s: window.round() as u8,
+            uncertainty,
             hold_end,
             brake_start,
             brake_end,

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 use serde::ser::SerializeMap;
-use sled_config::{SeatPreset, TestConfig, builtin, load};
+use sled_config::{SeatPreset, TestConfig, UncertaintySpec, builtin, load};
 use sled_model::sweep::DesignSample;
 use sled_model::table2;
 use sled_model::{
@@ -68,6 +68,10 @@ pub struct Setup {
     pub scenario: Scenario,
     /// Whether the asterisk was asked for.
     pub zero_damping: bool,
+    /// What `--uncertainty` varies: the shipped distributions with the seat
+    /// preset's and the test's `[uncertainty]` laid over them
+    /// (`sled_config::uncertainty::resolve`).
+    pub uncertainty: UncertaintySpec,
 }
 
 /// Resolves `req` against `catalog`: reads the test and seat files it
@@ -140,6 +144,8 @@ pub fn setup(req: &SimRequest, catalog: &Catalog) -> Result<Setup> {
         )));
     }
     scenario.validate(&params).context("the scenario")?;
+    let uncertainty =
+        sled_config::uncertainty::resolve(&params, &scenario, &test.uncertainty_layers(&preset))?;
     Ok(Setup {
         pulse,
         preset,
@@ -147,6 +153,7 @@ pub fn setup(req: &SimRequest, catalog: &Catalog) -> Result<Setup> {
         params,
         scenario,
         zero_damping: req.zero_damping,
+        uncertainty,
     })
 }
 

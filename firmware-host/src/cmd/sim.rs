@@ -79,7 +79,8 @@ pub struct Args {
     json: bool,
     /// Also run N Monte Carlo samples of the uncertain Table II readings and
     /// model choices (their shipped distributions, docs/model.md "Uncertain
-    /// readings"): each peak's 5–95 % band and what drives it.
+    /// readings", with the seat preset's and the test's `[uncertainty]`
+    /// laid over them): each peak's 5–95 % band and what drives it.
     #[arg(long, value_name = "N")]
     uncertainty: Option<usize>,
     /// The seed of the Monte Carlo design (the same seed gives the same
@@ -240,7 +241,6 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 uncertainty::Options::new(n, args.seed.unwrap_or(uncertainty::DEFAULT_SEED));
             mc.run.method = args.method.method();
             mc.run.t_end_s = args.t_end;
-            let spec = uncertainty::default_spec(&s.params, &s.scenario);
             // A bar on an interactive terminal; nothing in a pipe or a log.
             let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
                 let pb = indicatif::ProgressBar::new(n as u64 + 1);
@@ -257,7 +257,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     pb.set_position(done as u64);
                 }
             };
-            let u = uncertainty::run(&s, &spec, &mc, &progress);
+            let u = uncertainty::run(&s, &s.uncertainty, &mc, &progress);
             if let Some(pb) = &bar {
                 pb.finish_and_clear();
             }

@@ -38,7 +38,7 @@ mod shipped;
 pub use dist::{normal_cdf, normal_quantile, quantile};
 pub use shipped::{apply, default_spec};
 
-use sled_model::table2;
+use sled_model::{Scenario, SeatParams, table2};
 use sled_units::Expected;
 
 use crate::walk::{Ctx, Located, Table, child_table, quote_list, suggest, value_in_unit};
@@ -304,6 +304,38 @@ pub struct UncertainInput {
     pub distribution: Distribution,
     /// Why this distribution (where the value comes from, what is damaged).
     pub reason: String,
+    /// Where a file wrote it (`None`: shipped or built in code), so a
+    /// problem found only once the seat and the test meet ([`resolve`])
+    /// still names file, line and field.
+    pub written: Option<Written>,
+}
+
+impl UncertainInput {
+    /// The distribution for people, in the input's unit; a choice's
+    /// readings by name (`one of {pelvis-velocity, contact-point}`).
+    pub fn describe(&self) -> String {
+        match (&self.distribution, self.reading.choices()) {
+            (Distribution::Discrete { values }, Some(choices)) => {
+                let names: Vec<&str> = values
+                    .iter()
+                    .map(|v| choices.get(*v as usize).copied().unwrap_or("?"))
+                    .collect();
+                format!("one of {{{}}}", names.join(", "))
+            }
+            (d, _) => d.describe(self.reading.unit()),
+        }
+    }
+}
+
+/// Where a file wrote an uncertain input.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Written {
+    /// The file as the user named it.
+    pub file: String,
+    /// 1-based line of its table.
+    pub line: usize,
+    /// 1-based column.
+    pub column: usize,
 }
 
 /// The uncertain inputs of a seat or test, in file order.
@@ -311,6 +343,98 @@ pub struct UncertainInput {
 pub struct UncertaintySpec {
     /// One per input; an input appears once.
     pub inputs: Vec<UncertainInput>,
+}
+
+impl UncertaintySpec {
+    /// The input of `reading`, if this spec varies it.
+    pub fn input(&self, reading: Reading) -> Option<&UncertainInput> {
+        self.inputs.iter().find(|i| i.reading == reading)
+    }
+
+    /// This spec with `over`'s inputs in place of the same readings (where
+    /// they were) and `over`'s other inputs after: the more specific file
+    /// wins, input by input.
+    pub fn overlay(&self, over: &UncertaintySpec) -> UncertaintySpec {
+        let mut inputs: Vec<UncertainInput> = self
+            .inputs
+            .iter()
+            .map(|i| over.input(i.reading).unwrap_or(i).clone())
+            .collect();
+        inputs.extend(
+            over.inputs
+                .iter()
+                .filter(|o| self.input(o.reading).is_none())
+                .cloned(),
+        );
+        UncertaintySpec { inputs }
+    }
+}
+
+/// The value the nominal run (the prediction) gives `reading`: the seat's
+/// code value, or the model's default reading of a choice as its index.
+pub fn nominal(reading: Reading, params: &SeatParams) -> Option<f64> {
+    let defaults = sled_model::Readings::default();
+    match reading {
+        Reading::Code(c) => params.code(c),
+        Reading::FrictionSlip => Some(match defaults.friction_slip {
+            sled_model::FrictionSlip::PelvisVelocity => 0.0,
+            sled_model::FrictionSlip::ContactPoint => 1.0,
+        }),
+        Reading::CushionAngle => Some(match defaults.cushion_angle {
+            sled_model::CushionAngle::Thigh => 0.0,
+            sled_model::CushionAngle::ThighToPan => 1.0,
+        }),
+    }
+}
+
+/// The inputs a corridor samples for a test on a seat: the shipped
+/// distributions that apply ([`default_spec`]), then the seat preset's
+/// `[uncertainty]`, then the test's, each replacing the one before input by
+/// input (`layers` in that order). A written distribution must reach the
+/// value the prediction uses ([`nominal`]): one that cannot is refused,
+/// naming its file, line and field, since the prediction would then lie
+/// outside its own band. (Pinning an input is a one-value `discrete`.)
+pub fn resolve(
+    params: &SeatParams,
+    scenario: &Scenario,
+    layers: &[Option<&UncertaintySpec>],
+) -> Result<UncertaintySpec, crate::ConfigError> {
+    let mut spec = default_spec(params, scenario);
+    for layer in layers.iter().flatten() {
+        spec = spec.overlay(layer);
+    }
+    let mut diags = Vec::new();
+    for i in &spec.inputs {
+        let (Some(w), Some(x)) = (&i.written, nominal(i.reading, params)) else {
+            continue;
+        };
+        let (lo, hi) = i.distribution.bounds();
+        let tol = 1e-9 * x.abs().max(1.0);
+        if x < lo - tol || x > hi + tol {
+            let unit = i.reading.unit();
+            let value = match i.reading.choices() {
+                Some(c) => format!("`{}`", c.get(x as usize).copied().unwrap_or("?")),
+                None if unit == "1" => format!("{x}"),
+                None => format!("{x} {unit}"),
+            };
+            diags.push(crate::Diagnostic {
+                file: w.file.clone(),
+                line: w.line,
+                column: w.column,
+                field: format!("uncertainty.{}", i.reading.name()),
+                message: format!(
+                    "the prediction uses {} = {value}, outside this distribution ({}); widen it to include {value}, or pin the input with a one-value `discrete`",
+                    i.reading.name(),
+                    i.describe()
+                ),
+            });
+        }
+    }
+    if diags.is_empty() {
+        Ok(spec)
+    } else {
+        Err(crate::ConfigError::Invalid(diags))
+    }
 }
 
 const KINDS: [&str; 4] = ["uniform", "normal", "triangular", "discrete"];
@@ -443,10 +567,16 @@ fn parse_input(
         ctx.error(&t.span(), t.path(), why);
         return None;
     }
+    let src = ctx.source();
+    let (line, column) = src.line_col(t.span().start);
+    let file = src.name().to_string();
     Some(UncertainInput {
         reading,
         distribution: d,
-        reason: reason.unwrap_or_default(),
+        // An input without a reason says where it was set, so a record's
+        // corridor always tells where each distribution comes from.
+        reason: reason.unwrap_or_else(|| format!("set in {file}")),
+        written: Some(Written { file, line, column }),
     })
 }
 
@@ -617,6 +747,93 @@ mod tests {
             .to_string();
         assert!(
             e.starts_with("t.toml:9:11: uncertainty.friction_slip.values[0]: expected one of"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_test_wins_over_the_seat_which_wins_over_the_shipped_input_by_input() {
+        let seat = crate::parse_seat(
+            "seats/lab.toml",
+            "[seat]\nname = \"lab\"\nbase = \"B\"\n[codes]\nU = 0.7\n\
+             [uncertainty.ELB]\ndistribution = \"uniform\"\nlow = \"4 in\"\nhigh = \"6 in\"\n\
+             [uncertainty.XSE]\ndistribution = \"uniform\"\nlow = \"0.2 in\"\nhigh = \"0.3 in\"\nreason = \"measured on our seat\"\n",
+        )
+        .unwrap();
+        let catalog = crate::builtin::catalog().unwrap();
+        let test = crate::parse_test(
+            "tests/t.toml",
+            "[test]\nid = \"t\"\npulse = \"fig17:3\"\nseat = \"B\"\nload_limiter = \"5660 lbf\"\nquo = 0.2\n\
+             [uncertainty.ELB]\ndistribution = \"discrete\"\nvalues = [\"5 in\"]\n\
+             [uncertainty.FOOTC]\ndistribution = \"uniform\"\nlow = \"500 lb*s/in\"\nhigh = \"2000 lb*s/in\"\n",
+            &catalog,
+        )
+        .unwrap();
+        let (params, scenario) = test.model_inputs(&seat).unwrap();
+        let shipped = default_spec(&params, &scenario);
+        let spec = resolve(&params, &scenario, &test.uncertainty_layers(&seat)).unwrap();
+        // The shipped inputs keep their places; replaced ones take the file's
+        // distribution and say where it was set; new ones come last.
+        let names = |s: &UncertaintySpec| {
+            s.inputs
+                .iter()
+                .map(|i| i.reading.name())
+                .collect::<Vec<_>>()
+        };
+        let mut want = names(&shipped);
+        if !want.contains(&"FOOTC") {
+            want.push("FOOTC");
+        }
+        assert_eq!(names(&spec), want);
+        let elb = spec.input(Reading::Code("ELB")).unwrap();
+        assert_eq!(
+            elb.distribution,
+            Distribution::Discrete { values: vec![5.0] }
+        );
+        assert_eq!(elb.reason, "set in tests/t.toml");
+        assert_eq!(elb.written.as_ref().unwrap().file, "tests/t.toml");
+        let xse = spec.input(Reading::Code("XSE")).unwrap();
+        assert_eq!(xse.reason, "measured on our seat");
+        assert!(
+            matches!(xse.distribution, Distribution::Uniform { low, .. } if (low - 0.2).abs() < 1e-12)
+        );
+        // Without the test's section the seat's ELB stands.
+        let seat_only = resolve(&params, &scenario, &[seat.uncertainty.as_ref(), None]).unwrap();
+        assert_eq!(
+            seat_only.input(Reading::Code("ELB")).unwrap().distribution,
+            Distribution::Uniform {
+                low: 4.0,
+                high: 6.0
+            }
+        );
+        // No sections: the shipped distributions exactly.
+        assert_eq!(resolve(&params, &scenario, &[None, None]).unwrap(), shipped);
+    }
+
+    #[test]
+    fn a_written_distribution_that_cannot_reach_the_prediction_is_refused_where_it_was_written() {
+        let catalog = crate::builtin::catalog().unwrap();
+        let test = crate::parse_test(
+            "tests/t.toml",
+            "[test]\nid = \"t\"\npulse = \"fig17:3\"\nseat = \"B\"\nload_limiter = \"5660 lbf\"\nquo = 0.2\n\
+             [uncertainty.ELB]\ndistribution = \"uniform\"\nlow = \"6 in\"\nhigh = \"8 in\"\n\
+             [uncertainty.friction_slip]\ndistribution = \"discrete\"\nvalues = [\"contact-point\"]\n",
+            &catalog,
+        )
+        .unwrap();
+        let seat = crate::SeatPreset::from_column(sled_model::table2::Column::B);
+        let (params, scenario) = test.model_inputs(&seat).unwrap();
+        let e = resolve(&params, &scenario, &test.uncertainty_layers(&seat))
+            .unwrap_err()
+            .to_string();
+        let lines: Vec<&str> = e.lines().collect();
+        assert_eq!(lines.len(), 2, "{e}");
+        assert_eq!(
+            lines[0],
+            "tests/t.toml:7:1: uncertainty.ELB: the prediction uses ELB = 5 in, outside this distribution (uniform 6 to 8 in); widen it to include 5 in, or pin the input with a one-value `discrete`"
+        );
+        assert!(
+            lines[1].starts_with("tests/t.toml:11:1: uncertainty.friction_slip: the prediction uses friction_slip = `pelvis-velocity`"),
             "{e}"
         );
     }

@@ -169,6 +169,7 @@ pub fn default_spec(params: &SeatParams, scenario: &Scenario) -> UncertaintySpec
             reading: d.reading,
             distribution: d.distribution,
             reason: d.reason.to_string(),
+            written: None,
         })
         .collect();
     UncertaintySpec { inputs }

@@ -133,6 +133,7 @@ fn bad_specs_are_refused_before_anything_runs() {
         reading,
         distribution,
         reason: String::new(),
+        written: None,
     };
     let elb = input(
         Reading::Code("ELB"),
