@@ -189,6 +189,47 @@ fn demo_flies_records_and_reports_and_its_record_replays() {
         let d = p["difference_pct"].as_f64().unwrap();
         assert!(d.abs() < 0.1, "{}: {d} %", p["name"]);
     }
+    // The corridor is recomputed on the measured sled acceleration, with
+    // the recorded corridor's samples and seed, and every simulated
+    // channel is judged against it; each band holds the replay's own peak.
+    let c = &r["corridor"];
+    assert_eq!(c["pulse"], "measured", "{c}");
+    assert_eq!(c["samples"], 200);
+    assert_eq!(c["seed"], 1967);
+    let banded: Vec<&serde_json::Value> = r["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|ch| !ch["band"].is_null())
+        .collect();
+    assert_eq!(banded.len() as u64, c["banded"].as_u64().unwrap());
+    assert!(banded.len() >= 5, "{banded:?}");
+    for ch in banded {
+        let b = &ch["band"];
+        let (lo, hi) = (b["p05"].as_f64().unwrap(), b["p95"].as_f64().unwrap());
+        assert!(lo <= hi, "{ch}");
+        if ch["name"] == "belt_load" || ch["name"] == "front_leg_vertical" {
+            let replayed = ch["lockstep"]["simulated_peak"]["value"].as_f64().unwrap();
+            assert!(
+                lo <= replayed && replayed <= hi,
+                "{}: {replayed} outside {b}",
+                ch["name"]
+            );
+        }
+    }
+    // `--corridor 0`: the corridor the host recorded on the command pulse.
+    let out = Command::new(env!("CARGO_BIN_EXE_sledctl"))
+        .args([
+            "replay",
+            record.to_str().unwrap(),
+            "--json",
+            "--corridor",
+            "0",
+        ])
+        .output()
+        .unwrap();
+    let r0: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r0["corridor"]["pulse"], "command", "{}", r0["corridor"]);
 }
 
 /// `SLEDCTL_LOG` turns on the library's events on stderr: the shot's state

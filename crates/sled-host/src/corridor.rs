@@ -16,7 +16,7 @@
 
 use std::fmt::Write as _;
 
-use sled_record::shot::{CorridorDriver, CorridorInput, CorridorMeta, CorridorPeak};
+use sled_record::shot::CorridorMeta;
 use sled_study::uncertainty::{self, Band, Options, Uncertainty};
 use sled_units::convert_value;
 use sled_worker::Worker;
@@ -188,54 +188,7 @@ impl Corridor {
 
     /// What the record keeps ([`shot::META_CORRIDOR`]).
     pub fn meta(&self) -> CorridorMeta {
-        let r = &self.result;
-        let design = design_signals();
-        CorridorMeta {
-            samples: r.samples,
-            seed: r.seed,
-            failed: r.failed,
-            pulse: "command".into(),
-            start_s: self.start_s,
-            inputs: r
-                .inputs
-                .iter()
-                .map(|i| {
-                    let unit = i.reading.unit();
-                    CorridorInput {
-                        code: i.reading.name().into(),
-                        unit: if unit == "1" {
-                            String::new()
-                        } else {
-                            unit.into()
-                        },
-                        distribution: i.describe(),
-                        reason: i.reason.clone(),
-                    }
-                })
-                .collect(),
-            peaks: r
-                .peaks
-                .iter()
-                .enumerate()
-                .map(|(k, p)| CorridorPeak {
-                    key: p.key.into(),
-                    design: design.get(k).map(|(n, _)| n.clone()),
-                    unit: p.unit.into(),
-                    nominal: p.nominal,
-                    p05: p.band.p05,
-                    p50: p.band.p50,
-                    p95: p.band.p95,
-                    drivers: p
-                        .sensitivity
-                        .iter()
-                        .map(|s| CorridorDriver {
-                            code: s.code.into(),
-                            index: s.index,
-                        })
-                        .collect(),
-                })
-                .collect(),
-        }
+        self.result.meta("command", self.start_s)
     }
 
     /// The record's time-band signals: each design variable with `suffix`
@@ -251,21 +204,7 @@ impl Corridor {
     /// variable, the p95 of each), as far as every design variable has a
     /// band.
     pub fn band_rows(&self) -> Vec<(f64, Vec<f64>, Vec<f64>)> {
-        let n_design = design_signals().len();
-        let peaks = &self.result.peaks[..n_design.min(self.result.peaks.len())];
-        let len = peaks
-            .iter()
-            .map(|p| p.time_band.p05.len())
-            .min()
-            .unwrap_or(0);
-        (0..len)
-            .filter_map(|j| {
-                let t = self.result.t_s.get(j)? + self.start_s;
-                let low = peaks.iter().map(|p| p.time_band.p05[j]).collect();
-                let high = peaks.iter().map(|p| p.time_band.p95[j]).collect();
-                Some((t, low, high))
-            })
-            .collect()
+        self.result.band_rows(self.start_s)
     }
 }
 

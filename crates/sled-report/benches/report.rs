@@ -70,7 +70,7 @@ fn bench(c: &mut Criterion) {
     });
     let setup = SimSetup::from_shot(&shot).unwrap();
     g.bench_function("replay", |b| {
-        b.iter(|| replay(black_box(&shot), &setup, &options).unwrap())
+        b.iter(|| replay(black_box(&shot), &setup, &options, None).unwrap())
     });
     g.finish();
 }

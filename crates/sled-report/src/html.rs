@@ -541,23 +541,53 @@ fn corridor(h: &mut String, r: &Report) {
     let Some(c) = &r.corridor else {
         return;
     };
+    // A replay's corridor runs on the measured sled acceleration and is
+    // read against the replay; a shot's on the command pulse, against the
+    // prediction.
+    let measured = c.pulse.starts_with("measured");
     h.push_str("<h2 id=\"prediction-corridor\">Prediction corridor (90 % bands)</h2>\n");
+    let failed = if c.failed > 0 {
+        format!(", {} failed and left out", c.failed)
+    } else {
+        String::new()
+    };
+    let who = if measured {
+        format!(
+            "The replay ran the simulator {} times (Latin hypercube, seed {}{failed}) on the shot's {} sled acceleration",
+            c.samples,
+            c.seed,
+            escape(&c.pulse)
+        )
+    } else {
+        format!(
+            "Before the shot the host ran the simulator {} times (Latin hypercube, seed {}{failed}) on the {} pulse",
+            c.samples,
+            c.seed,
+            escape(&c.pulse)
+        )
+    };
     let _ = writeln!(
         h,
-        "<p class=\"note\">Before the shot the host ran the simulator {} times (Latin hypercube, seed {}{}) on the {} pulse, each run with its own draw of the model's uncertain readings (below). A band is the 5th to 95th percentile of the predicted peak, read as the channel reads the prediction (the value at rest removed for a zeroed channel); the figures shade the same band over time. A measured peak outside its band is worth a look: the seat, the dummy or the rig did something the model's uncertainty does not cover.</p>",
-        c.samples,
-        c.seed,
-        if c.failed > 0 {
-            format!(", {} failed and left out", c.failed)
+        "<p class=\"note\">{who}, each run with its own draw of the model's uncertain readings (below). A band is the 5th to 95th percentile of the {} peak, read as the channel reads the simulation (the value at rest removed for a zeroed channel); the figures shade the same band over time. A measured peak outside its band is worth a look: the seat, the dummy or the rig did something the model's uncertainty does not cover.</p>",
+        if measured {
+            "re-simulated"
         } else {
-            String::new()
-        },
-        escape(&c.pulse)
+            "predicted"
+        }
     );
-    h.push_str("<table><tr><th>channel</th><th>measured peak</th><th>predicted peak</th><th>p05</th><th>p50</th><th>p95</th><th>verdict</th></tr>\n");
+    let _ = writeln!(
+        h,
+        "<table><tr><th>channel</th><th>measured peak</th><th>{} peak</th><th>p05</th><th>p50</th><th>p95</th><th>verdict</th></tr>",
+        if measured { "replayed" } else { "predicted" }
+    );
     for ch in &r.channels {
         let Some(b) = ch.band else { continue };
-        let predicted = ch.prediction.as_ref().map(|p| p.simulated_peak.value);
+        let simulated = if measured {
+            &ch.lockstep
+        } else {
+            &ch.prediction
+        };
+        let predicted = simulated.as_ref().map(|p| p.simulated_peak.value);
         let verdict = match b.inside {
             Some(true) => "<span class=\"pass\">inside</span>".to_string(),
             Some(false) if b.p05 == b.p95 => "<span class=\"fail\">outside</span> (the band has no width: no uncertain reading moves this peak)".to_string(),

@@ -15,6 +15,31 @@ use crate::error::Result;
 use crate::shot::{Channel, Shot};
 use crate::sim::{Resim, SetupSummary, SimSetup, resimulate};
 
+/// A prediction corridor recomputed on the shot's measured sled
+/// acceleration (`sled_study::uncertainty::measured_corridor`): the record's
+/// form of it and its time bands as channels on the record's clock, one
+/// `<design variable>_p05` and `_p95` per design variable, in its unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredCorridor {
+    pub meta: sled_record::shot::CorridorMeta,
+    pub bands: Vec<Channel>,
+}
+
+/// What a replay says of its corridor.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CorridorSummary {
+    /// `measured`: recomputed on the measured pulse; `command`: the one the
+    /// host recorded on the command pulse (no corridor was recomputed).
+    pub pulse: String,
+    pub samples: usize,
+    pub seed: u64,
+    /// Samples left out because their run failed.
+    pub failed: usize,
+    /// Channels whose measured peak lies inside their band, and those with a band.
+    pub inside: usize,
+    pub banded: usize,
+}
+
 /// A peak on the record's clock.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TimedPeak {
@@ -61,6 +86,8 @@ pub struct ReplayReport {
     pub peaks: Vec<PeakComparison>,
     /// The largest |difference| over the design variables, %.
     pub max_peak_difference_pct: Option<f64>,
+    /// The corridor each channel's `band` comes from, if any.
+    pub corridor: Option<CorridorSummary>,
     /// Every measured channel against the prediction and the replay.
     pub channels: Vec<ChannelReport>,
     /// What was missing or cut short.
@@ -83,10 +110,14 @@ fn peak_between(c: &Channel, from_s: f64, to_s: f64) -> Option<TimedPeak> {
 
 /// Re-simulates `shot` with `setup` and re-scores it. Returns the replay's
 /// summary and the full report against the replay (figures included).
+/// With `corridor` (computed on the measured pulse with the same set-up)
+/// every banded channel is judged against it and the figures shade it;
+/// without, against the corridor the host recorded, if any.
 pub fn replay(
     shot: &Shot,
     setup: &SimSetup,
     options: &ReportOptions,
+    corridor: Option<&MeasuredCorridor>,
 ) -> Result<(ReplayReport, Report)> {
     let resim: Resim = resimulate(shot, setup)?;
     let mut notes = Vec::new();
@@ -128,8 +159,19 @@ pub fn replay(
                 "prediction",
                 shot.of_kind(SignalKind::SimPrediction).collect(),
             ),
-            ("replay", resim.channels.iter().collect()),
+            (
+                "replay",
+                resim
+                    .channels
+                    .iter()
+                    .chain(corridor.iter().flat_map(|c| c.bands.iter()))
+                    .collect(),
+            ),
         ],
+        corridor: match corridor {
+            Some(c) => Some(("replay", &c.meta)),
+            None => shot.corridor.as_ref().map(|m| ("prediction", m)),
+        },
     };
     let (mut report, curves) = analyze_with(shot, &sims, options)?;
     report.test.simulator = Some(setup.summary());
@@ -173,6 +215,22 @@ pub fn replay(
         .filter_map(|p| p.difference_pct.map(f64::abs))
         .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.max(d))));
 
+    let corridor_summary = report.corridor.as_ref().map(|m| CorridorSummary {
+        pulse: if corridor.is_some() {
+            "measured".into()
+        } else {
+            "command".into()
+        },
+        samples: m.samples,
+        seed: m.seed,
+        failed: m.failed,
+        inside: report
+            .channels
+            .iter()
+            .filter(|c| c.band.and_then(|b| b.inside) == Some(true))
+            .count(),
+        banded: report.channels.iter().filter(|c| c.band.is_some()).count(),
+    });
     let summary = ReplayReport {
         test_id: shot.spec.test_id.clone(),
         record: shot.path.display().to_string(),
@@ -190,6 +248,7 @@ pub fn replay(
         stopped: resim.stopped.clone(),
         peaks,
         max_peak_difference_pct,
+        corridor: corridor_summary,
         channels: report.channels.clone(),
         notes,
     };
@@ -264,6 +323,44 @@ impl ReplayReport {
                     c.unit,
                     x.peak_difference_pct.unwrap_or(f64::NAN),
                     x.rating.total
+                );
+            }
+        }
+        if let Some(c) = &self.corridor {
+            _ = writeln!(
+                out,
+                "  corridor on the {} pulse: 90 % bands from {} samples (seed {}){}; {} of {} banded channels inside",
+                c.pulse,
+                c.samples,
+                c.seed,
+                if c.failed > 0 {
+                    format!(", {} failed and left out", c.failed)
+                } else {
+                    String::new()
+                },
+                c.inside,
+                c.banded
+            );
+            for ch in &self.channels {
+                let Some(b) = ch.band else { continue };
+                let verdict = match b.inside {
+                    Some(true) => "inside the band",
+                    Some(false) if b.p05 == b.p95 => {
+                        "OUTSIDE the band (it has no width: no uncertain reading moves this peak)"
+                    }
+                    Some(false) => "OUTSIDE the band",
+                    None => "no measured peak",
+                };
+                _ = writeln!(
+                    out,
+                    "  {:<20} measured {} band {:.4} to {:.4} {} (p50 {:.4}): {verdict}",
+                    ch.name,
+                    ch.peak
+                        .map_or("-".to_string(), |p| format!("{:.4} {}", p.value, ch.unit)),
+                    b.p05,
+                    b.p95,
+                    ch.unit,
+                    b.p50
                 );
             }
         }

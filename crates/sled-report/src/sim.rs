@@ -38,6 +38,10 @@ pub struct SimSetup {
     pub source: String,
     /// What the user changed: (code, recorded value, new value), in report units.
     pub changes: Vec<Change>,
+    /// The seat preset's and the test's `[uncertainty]`, least specific
+    /// first: what a corridor on the measured pulse lays over the shipped
+    /// distributions (`sled_config::uncertainty::resolve`).
+    pub uncertainty: [Option<sled_config::UncertaintySpec>; 2],
 }
 
 /// One changed value.
@@ -93,8 +97,14 @@ fn params_from_codes<'a>(
 impl SimSetup {
     /// The set-up of a recorded shot.
     pub fn from_shot(shot: &Shot) -> Result<SimSetup> {
+        let uncertainty = [
+            shot.seat.as_ref().and_then(|s| s.uncertainty.clone()),
+            shot.test.as_ref().and_then(|t| t.uncertainty.clone()),
+        ];
         if let Some(meta) = &shot.scenario {
-            return SimSetup::from_meta(meta, "the record's sledctl.scenario metadata");
+            let mut setup = SimSetup::from_meta(meta, "the record's sledctl.scenario metadata")?;
+            setup.uncertainty = uncertainty;
+            return Ok(setup);
         }
         let (Some(test), Some(seat)) = (&shot.test, &shot.seat) else {
             return Err(ReportError::Missing {
@@ -121,6 +131,7 @@ impl SimSetup {
                 "the test.toml and seat.toml attached to the record (no sledctl.scenario metadata)"
                     .into(),
             changes: Vec::new(),
+            uncertainty,
         })
     }
 
@@ -164,6 +175,7 @@ impl SimSetup {
             lockstep_start_s: meta.lockstep_start_s,
             source: source.to_string(),
             changes: Vec::new(),
+            uncertainty: [None, None],
         })
     }
 
@@ -211,6 +223,7 @@ impl SimSetup {
         }
         self.params = params;
         self.seat = preset.name.clone();
+        self.uncertainty[0] = preset.uncertainty.clone();
         Ok(self)
     }
 
@@ -283,6 +296,12 @@ impl SimSetup {
         Ok(self)
     }
 
+    /// The `[uncertainty]` sections over the shipped distributions, least
+    /// specific first (for `sled_config::uncertainty::resolve`).
+    pub fn uncertainty_layers(&self) -> [Option<&sled_config::UncertaintySpec>; 2] {
+        [self.uncertainty[0].as_ref(), self.uncertainty[1].as_ref()]
+    }
+
     /// A short description for people: seat, load limiter, slack, harness, QUO.
     pub fn summary(&self) -> SetupSummary {
         SetupSummary {
@@ -343,8 +362,15 @@ pub struct Resim {
     pub stopped: Option<String>,
 }
 
-/// Re-runs the lockstep simulation of `shot` with `setup`.
-pub fn resimulate(shot: &Shot, setup: &SimSetup) -> Result<Resim> {
+/// The input a re-simulation of `shot` runs on: the channel `setup` names
+/// (`<topic>.<name>`, or a measured channel's name) and its finite samples
+/// (s on the record's clock, g of pulse) from `setup.lockstep_start_s` on.
+/// Never empty. The one reading of it for [`resimulate`] and a corridor on
+/// the measured pulse.
+pub fn lockstep_input<'s>(
+    shot: &'s Shot,
+    setup: &SimSetup,
+) -> Result<(&'s Channel, Vec<(f64, f64)>)> {
     let input = shot
         .channels
         .iter()
@@ -366,7 +392,7 @@ pub fn resimulate(shot: &Shot, setup: &SimSetup) -> Result<Resim> {
         .filter(|(t, v)| v.is_finite() && **t >= setup.lockstep_start_s)
         .map(|(t, v)| (*t, *v))
         .collect();
-    let Some(&(t0, p0)) = samples.first() else {
+    if samples.is_empty() {
         return Err(ReportError::Missing {
             path: shot.path.clone(),
             what: format!(
@@ -374,7 +400,14 @@ pub fn resimulate(shot: &Shot, setup: &SimSetup) -> Result<Resim> {
                 setup.lockstep_input, setup.lockstep_start_s
             ),
         });
-    };
+    }
+    Ok((input, samples))
+}
+
+/// Re-runs the lockstep simulation of `shot` with `setup`.
+pub fn resimulate(shot: &Shot, setup: &SimSetup) -> Result<Resim> {
+    let (input, samples) = lockstep_input(shot, setup)?;
+    let (t0, p0) = samples[0];
     let model = Model::new(setup.params.clone(), setup.scenario)
         .map_err(|e| ReportError::model("building the model", e))?;
     let stream = Stream::new(model, setup.method);
@@ -451,6 +484,7 @@ mod tests {
             lockstep_start_s: 0.0,
             source: "test".into(),
             changes: Vec::new(),
+            uncertainty: [None, None],
         }
     }
 

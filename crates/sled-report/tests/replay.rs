@@ -20,7 +20,7 @@ fn replay_reproduces_the_recorded_lockstep_peaks() {
         setup.source
     );
     assert_eq!(setup.params, fixture.nominal.params);
-    let (r, report) = replay(&shot, &setup, &ReportOptions::default()).unwrap();
+    let (r, report) = replay(&shot, &setup, &ReportOptions::default(), None).unwrap();
     assert_eq!(r.peaks.len(), 10);
     for p in &r.peaks {
         let (rec, rep) = (p.recorded.unwrap(), p.replayed.unwrap());
@@ -54,7 +54,7 @@ fn replay_from_the_attached_files_when_the_scenario_is_missing() {
     let setup = SimSetup::from_shot(&shot).unwrap();
     assert!(setup.source.contains("test.toml"), "{}", setup.source);
     assert_eq!(setup.params, fixture.nominal.params);
-    let (r, _) = replay(&shot, &setup, &ReportOptions::default()).unwrap();
+    let (r, _) = replay(&shot, &setup, &ReportOptions::default(), None).unwrap();
     assert!(r.max_peak_difference_pct.unwrap() <= 0.1);
 }
 
@@ -63,7 +63,7 @@ fn a_what_if_changes_the_loads_and_the_scores() {
     let fixture = common::standard();
     let shot = Shot::open(&fixture.path).unwrap();
     let base = SimSetup::from_shot(&shot).unwrap();
-    let (same, _) = replay(&shot, &base, &ReportOptions::default()).unwrap();
+    let (same, _) = replay(&shot, &base, &ReportOptions::default(), None).unwrap();
     // The "real" belt was 8 % stiffer and the limiter 3 % higher: set them so.
     let cab1 = base.params.code("CAB1").unwrap();
     let ra = fixture
@@ -78,7 +78,7 @@ fn a_what_if_changes_the_loads_and_the_scores() {
         .with_override(&format!("RA={ra} lbf"))
         .unwrap();
     assert_eq!(what_if.changes.len(), 2);
-    let (changed, _) = replay(&shot, &what_if, &ReportOptions::default()).unwrap();
+    let (changed, _) = replay(&shot, &what_if, &ReportOptions::default(), None).unwrap();
     let horizontal = |r: &sled_report::replay::ReplayReport| {
         r.peaks
             .iter()
@@ -125,7 +125,7 @@ fn replay_of_a_truncated_record_says_what_was_missing() {
     let cut = truncated_copy(&fixture.path, 0.5, &common::scratch("replay-cut")).unwrap();
     let shot = Shot::open(&cut).unwrap();
     let setup = SimSetup::from_shot(&shot).unwrap();
-    let (r, _) = replay(&shot, &setup, &ReportOptions::default()).unwrap();
+    let (r, _) = replay(&shot, &setup, &ReportOptions::default(), None).unwrap();
     assert_eq!(r.ending, "truncated");
     assert!(r.replayed.end_s < fixture.end_s, "{:?}", r.replayed);
     assert!(

@@ -8,6 +8,11 @@
 //! Works on truncated records: the re-simulation runs on the sled
 //! acceleration that was recovered, and says so.
 //!
+//! The prediction corridor is recomputed on the measured sled acceleration
+//! with the replay's set-up (`--corridor N`, default the recorded one's
+//! samples and seed), and every channel with a simulated counterpart is
+//! judged against it.
+//!
 //! `sledctl replay LOG --to-bus BUS [--speed X] [--from-bus NAME]` instead
 //! plays the recorded raw frames back onto a bus with their original timing
 //! (recorded bus timestamps; `--speed 2` twice as fast), so a downstream
@@ -26,6 +31,7 @@ use sled_host::playback;
 use sled_report::Shot;
 use sled_report::replay::replay;
 use sled_report::sim::SimSetup;
+use sled_study::uncertainty;
 
 use crate::cmd::common::print;
 use crate::cmd::report::AnalysisArgs;
@@ -48,9 +54,17 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Samples of the prediction corridor recomputed on the measured sled
+    /// acceleration with the replay's set-up (default: the recorded
+    /// corridor's, else 200); 0: none (the recorded corridor is used).
+    #[arg(long, value_name = "N", value_parser = crate::cmd::shot::corridor_samples)]
+    pub corridor: Option<usize>,
+    /// Seed of that corridor (default: the recorded corridor's, else 1967).
+    #[arg(long, value_name = "S")]
+    pub corridor_seed: Option<u64>,
     /// Play the recorded CAN frames onto this bus (`can0`, `vcan0`,
     /// `vbus:NAME`) with their original timing instead of re-simulating.
-    #[arg(long, value_name = "BUS", conflicts_with_all = ["seat", "set", "out"])]
+    #[arg(long, value_name = "BUS", conflicts_with_all = ["seat", "set", "out", "corridor", "corridor_seed"])]
     pub to_bus: Option<String>,
     /// Playback speed factor for `--to-bus` (1: original timing).
     #[arg(long, value_name = "X", default_value_t = 1.0, requires = "to_bus")]
@@ -159,8 +173,38 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for assignment in &args.set {
         setup = setup.with_override(assignment)?;
     }
-    let (summary, report) = replay(&shot, &setup, &options)
+    // A corridor that cannot be computed (a `--set` outside a file's
+    // distribution, a record too short) is said as a note: the replay
+    // itself stands without it.
+    let (corridor, corridor_note) =
+        match uncertainty::replay_options(&shot, args.corridor, args.corridor_seed) {
+            Some((samples, seed)) => {
+                match uncertainty::measured_corridor(
+                    &shot,
+                    &setup,
+                    &options,
+                    samples,
+                    seed,
+                    &|_, _| {},
+                ) {
+                    Ok(c) => (Some(c), None),
+                    Err(e) => (
+                        None,
+                        Some(format!(
+                            "no corridor on the measured pulse: {:#}",
+                            anyhow::Error::from(e)
+                        )),
+                    ),
+                }
+            }
+            None => (None, None),
+        };
+    let (mut summary, mut report) = replay(&shot, &setup, &options, corridor.as_ref())
         .with_context(|| format!("replay of {}", args.log.display()))?;
+    if let Some(note) = corridor_note {
+        summary.notes.push(note.clone());
+        report.notes.push(note);
+    }
     let written = match &args.out {
         Some(dir) => Some(sled_report::write_report(&report, dir)?),
         None => None,

@@ -86,7 +86,7 @@ pub struct ShotOptions {
 }
 
 /// `--corridor N`: 0 (none) or 2 to 100000 samples.
-fn corridor_samples(text: &str) -> std::result::Result<usize, String> {
+pub(crate) fn corridor_samples(text: &str) -> std::result::Result<usize, String> {
     let n: usize = text
         .trim()
         .parse()

@@ -138,6 +138,11 @@ pub(crate) struct Curves {
 /// The simulations a report compares with: name and channels.
 pub(crate) struct Simulations<'a> {
     pub(crate) runs: Vec<(&'static str, Vec<&'a Channel>)>,
+    /// The corridor the report judges and draws: the run whose channels
+    /// carry its time bands (`<output>_p05`, `<output>_p95`) and its
+    /// metadata. A shot's report takes the one recorded on the command
+    /// pulse (run `prediction`); a replay its own on the measured pulse.
+    pub(crate) corridor: Option<(&'static str, &'a sled_record::shot::CorridorMeta)>,
 }
 
 impl<'a> Simulations<'a> {
@@ -150,6 +155,7 @@ impl<'a> Simulations<'a> {
                 ),
                 ("lockstep", shot.of_kind(SignalKind::SimLockstep).collect()),
             ],
+            corridor: shot.corridor.as_ref().map(|m| ("prediction", m)),
         }
     }
 
@@ -226,22 +232,21 @@ pub fn analyze(shot: &Shot, options: &ReportOptions) -> Result<Report> {
     Ok(Report { figures, ..report })
 }
 
-/// The analysis against the given simulations (replay substitutes its own
-/// re-run for the lockstep one).
-pub(crate) fn analyze_with(
-    shot: &Shot,
-    sims: &Simulations<'_>,
-    options: &ReportOptions,
-) -> Result<(Report, Curves)> {
-    let mut notes = shot.notes.clone();
-    let mut curves = Curves::default();
-    let ending = ending_info(shot);
+/// Time zero on the filtered measured sled acceleration (s on the
+/// record's clock) and the end of the evaluation interval (s after it).
+struct MeasuredZero {
+    zero_s: Option<f64>,
+    eval_end_s: f64,
+}
+
+/// The one rule of where a shot's measured data are judged, for the report
+/// and a replay's corridor ([`evaluation_window_s`]); what cannot be found
+/// is said in `notes`.
+fn measured_zero(shot: &Shot, options: &ReportOptions, notes: &mut Vec<String>) -> MeasuredZero {
     let zero_rule = TimeZeroRule {
         threshold_g: options.onset_g,
         polarity: Polarity::Positive,
     };
-
-    // Time zero from the filtered measured sled acceleration.
     let sled = shot.measured(layout::SLED_ACCEL);
     let sled_prepared = sled.and_then(|c| {
         prepare(
@@ -268,21 +273,6 @@ pub(crate) fn analyze_with(
         notes.push("measured times are from the fire command (no time zero)".into());
     }
     let t0_measured = measured_zero.unwrap_or(0.0);
-    let command = shot.command(layout::COMMAND_ACCEL);
-    let command_prepared =
-        command.and_then(|c| prepare(&c.name, &c.time_s, &c.values, Some(60.0), &options.filter));
-    let prediction_zero = command_prepared.as_ref().and_then(|p| {
-        let c = Curve::new(&p.time_s, &p.values).ok()?;
-        time_zero(c, &zero_rule).ok()
-    });
-    let t0_prediction = prediction_zero.unwrap_or_else(|| {
-        notes.push(
-            "no time zero on the command pulse: the prediction is aligned on the measured time zero"
-                .into(),
-        );
-        t0_measured
-    });
-
     // The evaluation interval.
     let pulse_end = sled_prepared.as_ref().and_then(|p| {
         let c = Curve::new(&p.time_s, &p.values).ok()?;
@@ -301,6 +291,57 @@ pub(crate) fn analyze_with(
     if let Some(p) = &sled_prepared {
         notes.extend(p.notes.iter().cloned());
     }
+    MeasuredZero {
+        zero_s: measured_zero,
+        eval_end_s,
+    }
+}
+
+/// Where a report (and a replay) judges the measured peaks, on the record's
+/// clock: from time zero (the fire command when none is found) to the end
+/// of the evaluation interval.
+pub fn evaluation_window_s(shot: &Shot, options: &ReportOptions) -> (f64, f64) {
+    let z = measured_zero(shot, options, &mut Vec::new());
+    let t0 = z.zero_s.unwrap_or(0.0);
+    (t0, t0 + z.eval_end_s)
+}
+
+/// The analysis against the given simulations (replay substitutes its own
+/// re-run for the lockstep one).
+pub(crate) fn analyze_with(
+    shot: &Shot,
+    sims: &Simulations<'_>,
+    options: &ReportOptions,
+) -> Result<(Report, Curves)> {
+    let mut notes = shot.notes.clone();
+    let mut curves = Curves::default();
+    let ending = ending_info(shot);
+    let zero_rule = TimeZeroRule {
+        threshold_g: options.onset_g,
+        polarity: Polarity::Positive,
+    };
+
+    // Time zero from the filtered measured sled acceleration.
+    let MeasuredZero {
+        zero_s: measured_zero,
+        eval_end_s,
+    } = measured_zero(shot, options, &mut notes);
+    let t0_measured = measured_zero.unwrap_or(0.0);
+    let sled = shot.measured(layout::SLED_ACCEL);
+    let command = shot.command(layout::COMMAND_ACCEL);
+    let command_prepared =
+        command.and_then(|c| prepare(&c.name, &c.time_s, &c.values, Some(60.0), &options.filter));
+    let prediction_zero = command_prepared.as_ref().and_then(|p| {
+        let c = Curve::new(&p.time_s, &p.values).ok()?;
+        time_zero(c, &zero_rule).ok()
+    });
+    let t0_prediction = prediction_zero.unwrap_or_else(|| {
+        notes.push(
+            "no time zero on the command pulse: the prediction is aligned on the measured time zero"
+                .into(),
+        );
+        t0_measured
+    });
 
     // Pulse acceptance: the host's evaluator, on the recorded sled samples.
     let pulse_acceptance = match shot.acceptance() {
@@ -472,8 +513,15 @@ pub(crate) fn analyze_with(
                 }
             }
         }
-        if let (Some(meta), Some(output)) = (&shot.corridor, c.sim()) {
-            let pred = sims.channel("prediction", output);
+        if let (Some((run, meta)), Some(output)) = (sims.corridor, c.sim()) {
+            // The band is read through the run it belongs to, on that
+            // run's time zero.
+            let zero_s = if run == "prediction" {
+                t0_prediction
+            } else {
+                t0_measured
+            };
+            let pred = sims.channel(run, output);
             if let (Some(pk), Some(pred)) = (meta.design_peak(output), pred) {
                 match channel_scale(c, pred) {
                     Ok((factor, rest)) => {
@@ -492,10 +540,8 @@ pub(crate) fn analyze_with(
             // The band's curves, read as the channel reads the prediction;
             // a band that is zero throughout (no harness) is not drawn.
             let band_curve = |suffix: &str| {
-                sims.channel("prediction", &format!("{output}{suffix}"))
-                    .and_then(|b| {
-                        as_measured(c, &aligned, b, t0_prediction, "corridor", options).ok()
-                    })
+                sims.channel(run, &format!("{output}{suffix}"))
+                    .and_then(|b| as_measured(c, &aligned, b, zero_s, "corridor", options).ok())
             };
             if let (Some(lo), Some(hi)) = (
                 band_curve(layout::CORRIDOR_LOW),
@@ -586,7 +632,7 @@ pub(crate) fn analyze_with(
         unlimited_loads,
         head_impact,
         zero_offsets,
-        corridor: shot.corridor.clone(),
+        corridor: sims.corridor.map(|(_, m)| m.clone()),
         metadata: shot.metadata.clone(),
         notes,
         figures: Vec::new(),

@@ -19,6 +19,8 @@
 //! Pure: no clock, no I/O; progress goes to a callback.
 
 mod design;
+mod measured;
+mod record;
 
 use serde::Serialize;
 use serde::ser::SerializeMap;
@@ -26,6 +28,7 @@ use sled_config::{Distribution, UncertainInput, UncertaintySpec};
 use sled_model::{Batch, PulseInput, Readings, RunOptions, Scenario, SeatParams, Trace};
 
 pub use design::{SplitMix64, latin_hypercube};
+pub use measured::{DEFAULT_SAMPLES, MeasuredPulse, measured_corridor, replay_options};
 pub use sled_config::uncertainty::{apply, default_spec, normal_cdf, normal_quantile, quantile};
 pub use sled_model::stats::{p05_p50_p95, percentile, spearman};
 
