@@ -461,7 +461,7 @@ fn rig_with_sensors(dir: &Path, belt_due: &str) -> PathBuf {
             "calibrated = 2026-10-15",
             &format!("calibrated = {}{}", year - 1, &belt_due[4..]),
         )
-        .replace("due = 2027-10-15", &format!("due = {belt_due}"));
+        .replace("due = 2099-10-15", &format!("due = {belt_due}"));
     std::fs::write(dir.join("sensors.toml"), sensors).unwrap();
     let path = dir.join("rig.toml");
     std::fs::write(&path, rig).unwrap();
@@ -525,7 +525,7 @@ fn a_shot_with_an_expired_sensor_calibration_is_refused_naming_the_sensor() {
 #[test]
 fn config_check_reads_the_sensor_file_a_rig_names() {
     let tmp = tempfile::tempdir().unwrap();
-    let rig = rig_with_sensors(tmp.path(), "2027-10-15");
+    let rig = rig_with_sensors(tmp.path(), "2099-10-15");
     std::fs::write(
         tmp.path().join("sensors.toml"),
         std::fs::read_to_string(tmp.path().join("sensors.toml"))

@@ -49,6 +49,34 @@ fn the_mock_rigs_channels_name_their_sensors() {
     assert_eq!(loaded.used_sensors().len(), 9);
 }
 
+/// The shipped sensor files are the fixtures every mock shot is judged with on
+/// the day it runs (`sled_time::today_utc`): a due date that comes near would
+/// make every shot test refused (past due) or warned (due within 30 days) from
+/// that day on, a time bomb. This reads the clock on purpose: it fails five
+/// years before that day, naming the sensor, so the bomb cannot be planted
+/// again silently. Tests of the refusal and the warning inject their day.
+#[test]
+fn the_mock_sensors_are_not_due_for_five_years() {
+    const MARGIN_DAYS: i64 = 5 * 366;
+    let today = sled_time::today_utc();
+    let mut files = 0;
+    for (path, text) in builtin::FILES.iter().filter(|(p, _)| p.contains("/sensors/")) {
+        files += 1;
+        let f = sled_config::parse_sensors(path, text).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!f.sensors.is_empty(), "{path}");
+        for s in &f.sensors {
+            let left = today.days_until(s.due);
+            assert!(
+                left >= MARGIN_DAYS,
+                "{path}: sensor {} is due {} ({left} days from today, {today}): every shot test on the mock rig would be refused from that day on; keep the fixtures' due dates far in the future (see the file's header)",
+                s.serial,
+                s.due
+            );
+        }
+    }
+    assert!(files >= 1, "no shipped sensor file");
+}
+
 #[test]
 fn embedded_files_are_the_repository_files() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");

@@ -413,22 +413,23 @@ mod tests {
     #[test]
     fn an_expired_calibration_refuses_the_shot_and_names_the_sensor() {
         let rig = rig(Path::new("mock")).unwrap();
-        // The belt cells are due 2027-10-15: the day after, they are past due.
-        let c = calibrations(&rig, day("2027-10-16"), None);
+        // The belt cells are due 2099-10-15 (fixture dates, far in the future:
+        // rig-config/sensors/mock.toml): the day after, they are past due.
+        let c = calibrations(&rig, day("2099-10-16"), None);
         let e = refuse_expired(&rig, &c).unwrap_err().to_string();
         assert!(
-            e.contains("refusing to arm: sensor BLT-7731 on belt_load: calibration was due 2027-10-15 (1 day ago, certificate CAL-2026-1015-07)"),
+            e.contains("refusing to arm: sensor BLT-7731 on belt_load: calibration was due 2099-10-15 (1 day ago, certificate CAL-2026-1015-07)"),
             "{e}"
         );
         assert!(
             e.contains("BLT-7732 on harness_load") && e.contains("--calibration-override"),
             "{e}"
         );
-        // The accelerometers (due 2027-09-01) too; the seat cells (2027-11-02) only warn.
+        // The accelerometers (due 2099-09-01) too; the seat cells (2099-11-02) only warn.
         assert_eq!(c.blockers().len(), 2 + 4);
         assert_eq!(c.warnings.len(), 3, "{:?}", c.warnings);
         // Overridden with a reason: allowed, and the record says so.
-        let c = calibrations(&rig, day("2027-10-16"), Some("recalibration booked; QA ok"));
+        let c = calibrations(&rig, day("2099-10-16"), Some("recalibration booked; QA ok"));
         assert!(refuse_expired(&rig, &c).is_ok());
         let meta = sensors_meta(&rig, &c);
         assert_eq!(
