@@ -392,12 +392,22 @@ fn shot(dir: &Path, id: &str, seat: &str, belt_lbf: f64) {
 fn log_list_filters_from_the_catalog_and_log_index_rebuilds_it() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
+    list_and_rebuild(d, &[], &|| {
+        std::fs::remove_file(d.join("catalog.sqlite")).unwrap();
+    });
+    assert!(d.join("catalog.sqlite").exists());
+}
+
+/// `log list`'s filters and `log index --rebuild` on records in `d`, with
+/// `catalog` (`--catalog URL`, or nothing: SQLite); `wipe` loses the catalog.
+fn list_and_rebuild(d: &Path, catalog: &[&str], wipe: &dyn Fn()) {
     shot(d, "c1", "B", 4800.0);
     shot(d, "c2", "B", 5300.0);
     shot(d, "c3", "A", 6000.0);
     let ds = d.to_str().unwrap();
     let ids = |args: &[&str]| -> Vec<String> {
         let mut all = vec!["log", "list", ds, "--json"];
+        all.extend_from_slice(catalog);
         all.extend_from_slice(args);
         let js: serde_json::Value = serde_json::from_str(&stdout(&sledctl(&all))).unwrap();
         js.as_array()
@@ -407,7 +417,6 @@ fn log_list_filters_from_the_catalog_and_log_index_rebuilds_it() {
             .collect()
     };
     assert_eq!(ids(&[]), ["c1", "c2", "c3"]);
-    assert!(d.join("catalog.sqlite").exists());
     assert_eq!(
         ids(&[
             "--seat",
@@ -435,17 +444,288 @@ fn log_list_filters_from_the_catalog_and_log_index_rebuilds_it() {
         ("lap_belt > 5 kN", "no record has this peak"),
         ("belt_load > 5 s", "force"),
     ] {
-        let o = sledctl(&["log", "list", ds, "--where", cond]);
+        let mut args = vec!["log", "list", ds, "--where", cond];
+        args.extend_from_slice(catalog);
+        let o = sledctl(&args);
         assert!(!o.status.success(), "{cond}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(want), "{cond}: {err}");
     }
-    // The catalog is an index: removed, `log index --rebuild` makes it again from the files.
-    std::fs::remove_file(d.join("catalog.sqlite")).unwrap();
-    let out = stdout(&sledctl(&["log", "index", ds, "--rebuild"]));
+    // The catalog is an index: lost, `log index --rebuild` makes it again from the files.
+    wipe();
+    let mut args = vec!["log", "index", ds, "--rebuild"];
+    args.extend_from_slice(catalog);
+    let out = stdout(&sledctl(&args));
     assert!(out.contains("4 record(s) indexed"), "{out}");
     assert_eq!(
         ids(&["--where", "belt_load > 5000 lbf"]),
         ["c2", "c3", "c4"]
     );
+}
+
+/// The mock rig copied into `dir` (its sensor file named by its full path),
+/// with `extra` appended.
+fn mock_rig_with(dir: &Path, extra: &str) -> std::path::PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let sensors = root.join("rig-config/sensors/mock.toml");
+    let text = std::fs::read_to_string(root.join("rig-config/rigs/mock.toml"))
+        .unwrap()
+        .replace(
+            "file = \"../sensors/mock.toml\"",
+            &format!("file = {:?}", sensors.display().to_string()),
+        );
+    let path = dir.join("rig.toml");
+    std::fs::write(&path, format!("{text}\n{extra}")).unwrap();
+    path
+}
+
+#[test]
+fn a_bad_catalog_url_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let o = sledctl(&["log", "list", d, "--catalog", "mysql://db/x"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--catalog") && err.contains("`mysql://db/x` is not a PostgreSQL URL"),
+        "{err}"
+    );
+    // In the rig file: a located error from `config check`, and from `log list --rig`.
+    let rig = mock_rig_with(dir.path(), "[catalog]\nurl = \"db.lab/sledctl\"\n");
+    let o = sledctl(&["config", "check", rig.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let out = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        out.contains("rig.toml:") && out.contains("catalog.url: `db.lab/sledctl` is not a PostgreSQL URL"),
+        "{out}"
+    );
+    let o = sledctl(&["log", "list", d, "--rig", rig.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("catalog.url"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A server that is not there: an error naming it (without its password), nothing listed.
+    let url = format!(
+        "postgresql:///sledctl?user=lab&password=hunter2&host={}",
+        dir.path().display()
+    );
+    let o = sledctl(&["log", "list", d, "--catalog", &url]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("the catalog postgresql:///sledctl?user=lab&password=***") && err.contains("connecting"),
+        "{err}"
+    );
+    assert!(!err.contains("hunter2"), "{err}");
+}
+
+/// `log list|index --catalog postgres://…` and a rig file's `[catalog] url`,
+/// on the server `SLEDCTL_TEST_POSTGRES` names (skipped, saying so, without
+/// one; `scripts/pg-test` starts one).
+mod postgres {
+    use super::*;
+
+    fn server(test: &str) -> Option<String> {
+        match std::env::var("SLEDCTL_TEST_POSTGRES") {
+            Ok(url) if !url.trim().is_empty() => Some(url),
+            _ => {
+                eprintln!(
+                    "SKIPPED {test}: SLEDCTL_TEST_POSTGRES is not set (no PostgreSQL server); scripts/pg-test starts a throwaway server and runs these tests with it"
+                );
+                None
+            }
+        }
+    }
+
+    #[test]
+    fn log_list_filters_and_log_index_rebuilds_on_a_server() {
+        let Some(url) = server("postgres::log_list_filters_and_log_index_rebuilds_on_a_server")
+        else {
+            return;
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let wipe = || {
+            use sled_catalog::Store;
+            let abs = std::fs::canonicalize(d).unwrap();
+            sled_catalog::PgStore::connect(&url, &abs.to_string_lossy())
+                .unwrap()
+                .clear()
+                .unwrap();
+        };
+        list_and_rebuild(d, &["--catalog", &url], &wipe);
+        // Nothing was written beside the records.
+        assert!(!d.join("catalog.sqlite").exists());
+    }
+
+    #[test]
+    fn the_rig_files_catalog_url_is_used() {
+        let Some(url) = server("postgres::the_rig_files_catalog_url_is_used") else {
+            return;
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let records = dir.path().join("records");
+        std::fs::create_dir(&records).unwrap();
+        shot(&records, "r1", "B", 5100.0);
+        let rig = mock_rig_with(dir.path(), &format!("[catalog]\nurl = {url:?}\n"));
+        let o = sledctl(&["config", "check", rig.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+        let r = records.to_str().unwrap();
+        let out = stdout(&sledctl(&["log", "index", r, "--rig", rig.to_str().unwrap()]));
+        assert!(out.contains("1 record(s) indexed") && out.contains("postgresql://"), "{out}");
+        let js: serde_json::Value = serde_json::from_str(&stdout(&sledctl(&[
+            "log", "list", r, "--json", "--catalog", &url, "--where", "belt_load > 5 kN",
+        ])))
+        .unwrap();
+        assert_eq!(js[0]["test_id"], "r1", "{js}");
+        assert!(!records.join("catalog.sqlite").exists());
+    }
+}
+
+/// Runs the `postgres::` tests above against a real server, from the README's
+/// test command (see sled-catalog's test of the same name).
+#[test]
+fn the_postgres_tests_pass_on_a_throwaway_server() {
+    if std::env::var_os("SLEDCTL_TEST_POSTGRES").is_some() {
+        return; // inside scripts/pg-test already: the postgres:: tests run themselves
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/pg-test");
+    let exe = std::env::current_exe().unwrap();
+    let out = std::process::Command::new(&script)
+        .arg(&exe)
+        .args(["postgres::", "--test-threads", "2"])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
+    let so = String::from_utf8_lossy(&out.stdout);
+    let se = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "{} failed ({}):\n--- stdout\n{so}\n--- stderr\n{se}",
+        script.display(),
+        out.status
+    );
+    if se.contains("the PostgreSQL tests are SKIPPED") {
+        eprintln!("{se}");
+        return;
+    }
+    assert!(so.contains("test result: ok. 2 passed; 0 failed"), "{so}\n{se}");
+    assert!(!se.contains("SKIPPED"), "{se}");
+}
+
+/// The ISO-MME folder read by `pyisomme`, an independent reader: each
+/// channel's name and its sensor fields as pyisomme parses them.
+const ISO_SENSORS_PEER: &str = r#"
+import os, sys, json
+os.environ["TQDM_DISABLE"] = "1"
+from pyisomme import Isomme
+
+def info(ch, label):
+    if hasattr(ch, "get_info"):
+        v = ch.get_info(label)
+    else:
+        v = dict(ch.info).get(label)
+    return None if v is None else str(v)
+
+iso = Isomme().read(sys.argv[1])
+out = []
+for ch in iso.channels:
+    out.append({
+        "code": str(ch.code),
+        "name": info(ch, "Name of the channel"),
+        "serial": info(ch, "Transducer serial number"),
+        "sensitivity": info(ch, "Transducer sensitivity"),
+        "calibrated": info(ch, "Transducer calibration date"),
+    })
+print(json.dumps(out))
+"#;
+
+/// A shot on the mock rig (the demo, co-simulated) carries its sensors from
+/// the rig's sensor file into the record: `log info` lists each used sensor
+/// with its serial, calibration date and due date (text and JSON), and the
+/// ISO-MME export's channel files carry serial, sensitivity and calibration
+/// date, as pyisomme reads them.
+#[test]
+fn a_shots_sensors_reach_log_info_and_the_iso_mme_export() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let o = sledctl(&["demo", "--out", d, "--corridor", "0", "--no-report", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["outcome"], "completed", "{v}");
+    let record = v["record"].as_str().unwrap().to_string();
+
+    let used = sled_config::builtin::mock_rig().unwrap().used_sensors();
+    assert_eq!(used.len(), 9);
+    // Text: one line per sensor with channel, serial, calibration and due date.
+    let text = stdout(&sledctl(&["log", "info", &record]));
+    assert!(text.contains("\nsensors     calibrations judged on "), "{text}");
+    for u in &used {
+        let line = text
+            .lines()
+            .find(|l| l.split_whitespace().nth(1) == Some(u.sensor.serial.as_str()))
+            .unwrap_or_else(|| panic!("no line for {} in:\n{text}", u.sensor.serial));
+        let cols: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(cols[0], u.channel, "{line}");
+        assert!(
+            cols.contains(&u.sensor.calibrated.to_string().as_str())
+                && cols.contains(&u.sensor.due.to_string().as_str())
+                && line.ends_with(&u.sensor.certificate),
+            "{line}"
+        );
+    }
+    // JSON: the same entries.
+    let js: serde_json::Value =
+        serde_json::from_str(&stdout(&sledctl(&["log", "info", &record, "--json"]))).unwrap();
+    let entries = js["sensors"]["sensors"].as_array().unwrap();
+    assert_eq!(entries.len(), used.len(), "{js}");
+    for u in &used {
+        let e = entries
+            .iter()
+            .find(|e| e["serial"] == u.sensor.serial.as_str())
+            .unwrap();
+        assert_eq!(e["channel"], u.channel.as_str());
+        assert_eq!(e["calibrated"], u.sensor.calibrated.to_string());
+        assert_eq!(e["due"], u.sensor.due.to_string());
+        assert_eq!(e["status"], "ok");
+    }
+
+    // ISO-MME: every exported channel with a sensor carries its fields.
+    let iso = dir.path().join("iso");
+    let o = sledctl(&[
+        "export",
+        &record,
+        "--format",
+        "iso-mme",
+        "--out",
+        iso.to_str().unwrap(),
+    ]);
+    stdout(&o);
+    let folder = std::fs::read_dir(&iso)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.is_dir())
+        .unwrap_or_else(|| iso.clone());
+    let peer = sled_testkit::run_python(ISO_SENSORS_PEER, &[folder.to_str().unwrap()]);
+    let chans: serde_json::Value = serde_json::from_str(peer.lines().last().unwrap()).unwrap();
+    let chans = chans.as_array().unwrap();
+    let mut with_sensor = 0;
+    for c in chans {
+        let name = c["name"].as_str().unwrap_or_default();
+        match used.iter().find(|u| u.channel == name) {
+            Some(u) => {
+                with_sensor += 1;
+                assert_eq!(c["serial"], u.sensor.serial.as_str(), "{c}");
+                assert_eq!(c["sensitivity"], u.sensor.sensitivity.as_str(), "{c}");
+                assert_eq!(c["calibrated"], u.sensor.calibrated.to_string(), "{c}");
+            }
+            None => assert_eq!(c["serial"], "NOVALUE", "{c}"),
+        }
+    }
+    // The load cells and the dummy's accelerometers are ISO-MME coded: all exported.
+    assert!(with_sensor >= 6, "{chans:?}");
 }

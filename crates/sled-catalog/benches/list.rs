@@ -1,11 +1,13 @@
 //! `log list` on a catalog of 1,000 synthetic records: the filter of the
 //! issue (`--seat B --pulse fig17:3 --since 2026-01-01 --outcome completed
-//! --where "belt_load > 5000 lbf"`) and the whole list. Run:
-//! `cargo bench -p sled-catalog --bench list`.
+//! --where "belt_load > 5000 lbf"`) and the whole list, on SQLite and, when
+//! `SLEDCTL_TEST_POSTGRES` names a server, on PostgreSQL. Run:
+//! `cargo bench -p sled-catalog --bench list`, or against a throwaway server
+//! `scripts/pg-test cargo bench -p sled-catalog --bench list`.
 #![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use sled_catalog::{Catalog, Filter, PeakRow, Row, SqliteStore, parse_condition};
+use sled_catalog::{Catalog, Filter, PeakRow, PgStore, Row, SqliteStore, Store, parse_condition};
 
 fn rows(n: usize) -> Vec<Row> {
     (0..n)
@@ -50,12 +52,8 @@ fn rows(n: usize) -> Vec<Row> {
         .collect()
 }
 
-fn bench(c: &mut Criterion) {
-    let tmp = tempfile::tempdir().unwrap();
-    let mut store = SqliteStore::open(&tmp.path().join(sled_catalog::FILE_NAME)).unwrap();
-    store.upsert_all(&rows(1000)).unwrap();
-    let cat = Catalog::new(tmp.path(), store);
-    let filter = Filter {
+fn the_filter() -> Filter {
+    Filter {
         seat: Some("B".into()),
         pulse: Some("fig17:3".into()),
         outcome: Some("completed".into()),
@@ -63,15 +61,41 @@ fn bench(c: &mut Criterion) {
         ..Filter::default()
     }
     .since("2026-01-01")
-    .unwrap();
-    assert!(!cat.list(&filter).unwrap().is_empty());
+    .unwrap()
+}
+
+fn bench_catalog<S: Store>(c: &mut Criterion, store: &str, cat: &Catalog<S>) {
+    let filter = the_filter();
+    let n = cat.list(&filter).unwrap().len();
+    assert!(n > 0);
+    assert_eq!(cat.list(&Filter::default()).unwrap().len(), 1000);
     c.bench_function(
-        "log list: 1000 records, seat+pulse+since+outcome+where",
+        &format!("log list ({store}): 1000 records, seat+pulse+since+outcome+where ({n} rows)"),
         |b| b.iter(|| cat.list(&filter).unwrap()),
     );
-    c.bench_function("log list: 1000 records, all", |b| {
+    c.bench_function(&format!("log list ({store}): 1000 records, all"), |b| {
         b.iter(|| cat.list(&Filter::default()).unwrap())
     });
+}
+
+fn bench(c: &mut Criterion) {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut store = SqliteStore::open(&tmp.path().join(sled_catalog::FILE_NAME)).unwrap();
+    store.upsert_all(&rows(1000)).unwrap();
+    bench_catalog(c, "SQLite", &Catalog::new(tmp.path(), store));
+    match std::env::var("SLEDCTL_TEST_POSTGRES") {
+        Ok(url) => {
+            let dir = tmp.path().join("pg");
+            std::fs::create_dir(&dir).unwrap();
+            let mut store = PgStore::connect(&url, &dir.to_string_lossy()).unwrap();
+            store.clear().unwrap();
+            store.upsert_all(&rows(1000)).unwrap();
+            bench_catalog(c, "PostgreSQL", &Catalog::new(&dir, store));
+        }
+        Err(_) => eprintln!(
+            "PostgreSQL SKIPPED: SLEDCTL_TEST_POSTGRES is not set; run `scripts/pg-test cargo bench -p sled-catalog --bench list` for both stores"
+        ),
+    }
 }
 
 criterion_group!(benches, bench);

@@ -13,6 +13,15 @@ pub enum CatalogError {
         #[source]
         source: rusqlite::Error,
     },
+    /// The PostgreSQL server said no, or could not be reached (the URL is
+    /// shown without its password).
+    #[error("the catalog {url}: {action}")]
+    Pg {
+        url: String,
+        action: &'static str,
+        #[source]
+        source: postgres::Error,
+    },
     /// A file or directory could not be read.
     #[error("{}: {action}", path.display())]
     Io {

@@ -1,7 +1,8 @@
 //! The catalog of every recorded test: one row per MCAP record (test id, date,
 //! rig, seat, dummy, pulse, outcome, ratings, sensors used) and its peaks
 //! (measured and simulated), in an SQLite database next to the records
-//! (`<dir>/catalog.sqlite`), for `sledctl log list` to filter quickly.
+//! (`<dir>/catalog.sqlite`) or on a PostgreSQL server shared by a lab's rigs
+//! and analysts, for `sledctl log list` to filter quickly.
 //!
 //! The MCAP files stay the source of truth: [`Catalog::sync`] indexes every
 //! record that is new or changed since it was indexed (by file size and
@@ -11,17 +12,23 @@
 //! the files. Filters ([`Filter`]) compare peaks in SI, so `belt_load > 22 kN`
 //! and `belt_load > 5000 lbf` both work on a peak stored in lbf.
 //!
-//! The storage is behind the small [`Store`] trait; [`SqliteStore`] is the
-//! one here.
+//! The storage is behind the small [`Store`] trait: [`SqliteStore`] (the
+//! default, a file beside the records) and [`PgStore`] (a server; each
+//! directory of records is its own catalog there). Both give the same rows
+//! for the same filter: the filter's SQL is written once (`sql`), and one
+//! test suite runs against both (`tests/stores.rs`).
 
 mod error;
 mod filter;
+mod pg;
 mod row;
+mod sql;
 mod sqlite;
 
 pub use error::{CatalogError, Result};
 pub use filter::{Filter, PeakCondition, parse_condition};
 pub use row::{PeakRow, Row, row_of};
+pub use pg::{PgStore, redacted};
 pub use sqlite::SqliteStore;
 
 use std::path::{Path, PathBuf};
@@ -43,6 +50,33 @@ pub trait Store {
     fn query(&self, filter: &Filter) -> Result<Vec<Row>>;
     /// The peaks indexed: `kind:channel` and a unit each is stored in.
     fn peak_names(&self) -> Result<Vec<(String, String)>>;
+    /// Where the rows are, for messages (a file, or a URL without its password).
+    fn location(&self) -> String;
+}
+
+/// A store chosen at run time (`--catalog`).
+impl<S: Store + ?Sized> Store for Box<S> {
+    fn known(&self) -> Result<Vec<(String, u64, i64)>> {
+        (**self).known()
+    }
+    fn upsert(&mut self, row: &Row) -> Result<()> {
+        (**self).upsert(row)
+    }
+    fn remove(&mut self, path: &str) -> Result<()> {
+        (**self).remove(path)
+    }
+    fn clear(&mut self) -> Result<()> {
+        (**self).clear()
+    }
+    fn query(&self, filter: &Filter) -> Result<Vec<Row>> {
+        (**self).query(filter)
+    }
+    fn peak_names(&self) -> Result<Vec<(String, String)>> {
+        (**self).peak_names()
+    }
+    fn location(&self) -> String {
+        (**self).location()
+    }
 }
 
 /// What a [`Catalog::sync`] did.
@@ -86,6 +120,30 @@ impl Catalog<SqliteStore> {
     }
 }
 
+impl Catalog<PgStore> {
+    /// The catalog of `dir` on the PostgreSQL server at `url`. The
+    /// directory's absolute path is its key on the server, and the rows'
+    /// paths are absolute.
+    pub fn open_postgres(dir: &Path, url: &str) -> Result<Self> {
+        let abs = std::fs::canonicalize(dir).map_err(|source| CatalogError::Io {
+            path: dir.to_path_buf(),
+            action: "finding the directory of records",
+            source,
+        })?;
+        let store = PgStore::connect(url, &abs.to_string_lossy())?;
+        Ok(Catalog { dir: abs, store })
+    }
+}
+
+/// The catalog of `dir`: on the PostgreSQL server at `url` when one is
+/// given, else the SQLite file beside the records.
+pub fn open(dir: &Path, url: Option<&str>) -> Result<Catalog<Box<dyn Store>>> {
+    Ok(match url {
+        Some(u) => Catalog::open_postgres(dir, u)?.boxed(),
+        None => Catalog::open_sqlite(dir)?.boxed(),
+    })
+}
+
 fn file_stamp(path: &Path) -> std::io::Result<(u64, i64)> {
     let m = std::fs::metadata(path)?;
     let mtime = m
@@ -109,6 +167,22 @@ impl<S: Store> Catalog<S> {
         &self.store
     }
 
+    /// The directory of records.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The same catalog, its store chosen at run time.
+    pub fn boxed(self) -> Catalog<Box<dyn Store>>
+    where
+        S: 'static,
+    {
+        Catalog {
+            dir: self.dir,
+            store: Box::new(self.store),
+        }
+    }
+
     /// The record files of the directory, sorted.
     fn record_files(&self) -> Result<Vec<PathBuf>> {
         let entries = std::fs::read_dir(&self.dir).map_err(|source| CatalogError::Io {
@@ -125,8 +199,12 @@ impl<S: Store> Catalog<S> {
         Ok(paths)
     }
 
-    /// Indexes one record (after it was written).
+    /// Indexes one record of the directory (after it was written), under
+    /// the path [`Catalog::sync`] gives it (the directory as the catalog
+    /// names it, absolute on a server).
     pub fn index(&mut self, path: &Path) -> Result<()> {
+        let keyed = path.file_name().map(|n| self.dir.join(n));
+        let path = keyed.as_deref().unwrap_or(path);
         let (bytes, mtime) = file_stamp(path).map_err(|source| CatalogError::Io {
             path: path.to_path_buf(),
             action: "reading the record's size and time",

@@ -59,6 +59,28 @@ pub struct Row {
     pub peaks: Vec<PeakRow>,
 }
 
+/// How a store keeps a row's ratings (JSON) and sensors (serials joined by
+/// commas) in one text column each, and reads them back: the same for every
+/// store.
+pub(crate) fn ratings_text(r: &Row) -> String {
+    serde_json::to_string(&r.ratings).unwrap_or_default()
+}
+
+pub(crate) fn sensors_text(r: &Row) -> String {
+    r.sensors.join(",")
+}
+
+pub(crate) fn ratings_of(text: &str) -> std::collections::BTreeMap<String, String> {
+    serde_json::from_str(text).unwrap_or_default()
+}
+
+pub(crate) fn sensors_of(text: &str) -> Vec<String> {
+    text.split(',')
+        .filter(|s| !s.is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
 /// The SI value of `value` in `unit` (NaN when the unit is unknown).
 pub(crate) fn to_si(value: f64, unit: &str) -> f64 {
     sled_units::Quantity::of(value, unit).map_or(f64::NAN, |q| q.value_si())

@@ -9,7 +9,8 @@ use rusqlite::{Connection, params, params_from_iter};
 use crate::Store;
 use crate::error::{CatalogError, Result};
 use crate::filter::Filter;
-use crate::row::{PeakRow, Row};
+use crate::sql::{Arg, ORDER_BY};
+use crate::row::{PeakRow, Row, ratings_of, ratings_text, sensors_of, sensors_text};
 
 /// Bumped when the tables change: an older catalog is rebuilt from the files.
 const SCHEMA_VERSION: i64 = 1;
@@ -134,8 +135,8 @@ fn upsert_in(conn: &Connection, r: &Row) -> rusqlite::Result<()> {
             r.outcome,
             r.reason,
             r.lost_messages.map(|n| n as i64),
-            serde_json::to_string(&r.ratings).unwrap_or_default(),
-            r.sensors.join(","),
+            ratings_text(r),
+            sensors_text(r),
         ],
     )?;
     let mut ins = conn.prepare_cached(
@@ -194,32 +195,17 @@ impl Store for SqliteStore {
         let mut sql = String::from(
             "SELECT path, file_bytes, mtime_ns, test_id, started_utc, date, rig, seat, dummy, pulse, outcome, reason, lost_messages, ratings, sensors FROM records r WHERE 1=1",
         );
-        let mut args: Vec<rusqlite::types::Value> = Vec::new();
-        let mut text = |sql: &mut String, col: &str, op: &str, v: &Option<String>| {
-            if let Some(v) = v {
-                sql.push_str(&format!(" AND {col} {op} ?"));
-                args.push(v.clone().into());
-            }
-        };
-        text(&mut sql, "seat", "=", &f.seat);
-        text(&mut sql, "pulse", "=", &f.pulse);
-        text(&mut sql, "date", ">=", &f.since);
-        text(&mut sql, "outcome", "=", &f.outcome);
-        for c in &f.peaks {
-            let value = if c.magnitude {
-                "abs(p.value_si)"
-            } else {
-                "p.value_si"
-            };
-            sql.push_str(&format!(
-                " AND EXISTS (SELECT 1 FROM peaks p WHERE p.path = r.path AND p.channel = ? AND p.kind = ? AND {value} {} ?)",
-                c.op
-            ));
-            args.push(c.channel.clone().into());
-            args.push(c.kind.clone().into());
-            args.push(c.value_si.into());
-        }
-        sql.push_str(" ORDER BY date, started_utc, test_id");
+        let (conditions, args) =
+            crate::sql::conditions(f, "peaks", "p.path = r.path", || "?".to_string());
+        sql.push_str(&conditions);
+        let args: Vec<rusqlite::types::Value> = args
+            .into_iter()
+            .map(|a| match a {
+                Arg::Text(t) => t.into(),
+                Arg::Real(v) => v.into(),
+            })
+            .collect();
+        sql.push_str(ORDER_BY);
         let mut st = self.conn.prepare(&sql).map_err(self.err("filtering"))?;
         let mut rows: Vec<Row> = st
             .query_map(params_from_iter(args), |r| {
@@ -239,12 +225,8 @@ impl Store for SqliteStore {
                     outcome: r.get(10)?,
                     reason: r.get(11)?,
                     lost_messages: r.get::<_, Option<i64>>(12)?.map(|n| n as u64),
-                    ratings: serde_json::from_str(&ratings).unwrap_or_default(),
-                    sensors: sensors
-                        .split(',')
-                        .filter(|s| !s.is_empty())
-                        .map(str::to_string)
-                        .collect(),
+                    ratings: ratings_of(&ratings),
+                    sensors: sensors_of(&sensors),
                     peaks: Vec::new(),
                 })
             })
@@ -272,6 +254,10 @@ impl Store for SqliteStore {
                 .map_err(self.err("reading peaks"))?;
         }
         Ok(rows)
+    }
+
+    fn location(&self) -> String {
+        self.path.display().to_string()
     }
 
     fn peak_names(&self) -> Result<Vec<(String, String)>> {

@@ -14,6 +14,7 @@
 #![forbid(unsafe_code)]
 
 pub mod builtin;
+pub mod catalog;
 pub mod channel;
 mod error;
 pub mod key;

@@ -1,7 +1,9 @@
 //! `sledctl log info|list|index|export`: the recorded tests, one record's contents, the
 //! catalog, a channel to CSV. What is printed is `sled_record::describe`'s; the catalog is
-//! `sled_catalog`'s (`<dir>/catalog.sqlite`, kept in step with the records by `log list`);
-//! here are the arguments and the files.
+//! `sled_catalog`'s (`<dir>/catalog.sqlite`, or a PostgreSQL server named by `--catalog URL`
+//! or the `[catalog] url` of the rig file `--rig` names; kept in step with the records by
+//! `log list`); here are the arguments and the files. [`index_record`] adds a shot's record
+//! to its catalog.
 //!
 //! Works on complete, aborted and truncated records alike (a crash leaves a
 //! `<test-id>.mcap.partial` file, which is all the lab has of that shot).
@@ -56,6 +58,8 @@ enum Command {
         /// `sim.lockstep:belt_load <= 22 kN`, `|pelvis_accel_x| > 20 g`); repeat for more.
         #[arg(long = "where", value_name = "CONDITION")]
         conditions: Vec<String>,
+        #[command(flatten)]
+        catalog: CatalogArgs,
     },
     /// The catalog of a directory of records: bring it up to date, or `--rebuild` it from
     /// the records (the MCAP files are the source of truth).
@@ -66,6 +70,8 @@ enum Command {
         /// Forget everything and index every record again.
         #[arg(long)]
         rebuild: bool,
+        #[command(flatten)]
+        catalog: CatalogArgs,
     },
     /// One channel as CSV: `time_s,value [unit]`, time in s from the record's time origin.
     Export {
@@ -81,6 +87,37 @@ enum Command {
     },
 }
 
+/// Where the catalog is kept (default: `DIR/catalog.sqlite`).
+#[derive(Debug, clap::Args)]
+struct CatalogArgs {
+    /// The catalog on a PostgreSQL server instead of the SQLite file beside the records
+    /// (`postgres://USER[:PASSWORD]@HOST[:PORT]/DATABASE`; each directory of records is its
+    /// own catalog there).
+    #[arg(long, value_name = "URL", value_parser = catalog_url, conflicts_with = "rig")]
+    catalog: Option<String>,
+    /// Use this rig file's `[catalog] url` (a file, or a shipped rig); SQLite when it has none.
+    #[arg(long, value_name = "RIG")]
+    rig: Option<PathBuf>,
+}
+
+impl CatalogArgs {
+    /// The server's URL, if the catalog is on one.
+    fn url(&self) -> anyhow::Result<Option<String>> {
+        if let Some(u) = &self.catalog {
+            return Ok(Some(u.clone()));
+        }
+        match &self.rig {
+            Some(r) => Ok(sled_host::setup::rig(r)?.catalog.url),
+            None => Ok(None),
+        }
+    }
+}
+
+/// `--catalog URL`: the rig file's rule (`sled_config::catalog::check_url`).
+fn catalog_url(text: &str) -> std::result::Result<String, String> {
+    sled_config::catalog::check_url(text).map(|()| text.to_string())
+}
+
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     match args.command {
         Command::Info { log, json } => info(&log, json),
@@ -92,6 +129,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             since,
             outcome,
             conditions,
+            catalog,
         } => {
             let mut filter = sled_catalog::Filter {
                 seat,
@@ -105,9 +143,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             for c in &conditions {
                 filter.peaks.push(sled_catalog::parse_condition(c)?);
             }
-            list(&dir, json, &filter)
+            list(&dir, catalog.url()?.as_deref(), json, &filter)
         }
-        Command::Index { dir, rebuild } => index(&dir, rebuild),
+        Command::Index {
+            dir,
+            rebuild,
+            catalog,
+        } => index(&dir, catalog.url()?.as_deref(), rebuild),
         Command::Export { log, channel, csv } => export(&log, &channel, &csv),
     }
 }
@@ -123,17 +165,39 @@ fn info(path: &Path, as_json: bool) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn open_catalog(dir: &Path) -> anyhow::Result<sled_catalog::Catalog<sled_catalog::SqliteStore>> {
+type AnyCatalog = sled_catalog::Catalog<Box<dyn sled_catalog::Store>>;
+
+/// The catalog of `dir`: on the server `url`, else the SQLite file beside the records.
+fn open_catalog(dir: &Path, url: Option<&str>) -> anyhow::Result<AnyCatalog> {
     if !dir.is_dir() {
         anyhow::bail!("{}: no such directory of records", dir.display());
     }
-    match sled_catalog::Catalog::open_sqlite(dir) {
+    if url.is_some() {
+        // Asked for the server: no quiet fallback to another catalog.
+        return Ok(sled_catalog::open(dir, url)?);
+    }
+    match sled_catalog::open(dir, None) {
         Ok(c) => Ok(c),
         Err(e) => {
             // A read-only archive is still listed, from a catalog in memory.
             eprintln!("warning: {e:#}; listing from a catalog in memory");
-            Ok(sled_catalog::Catalog::in_memory(dir)?)
+            Ok(sled_catalog::Catalog::in_memory(dir)?.boxed())
         }
+    }
+}
+
+/// Adds a finished record to its directory's catalog (on the server `url`, else the
+/// SQLite file). A failure only warns: the record is the source of truth and the next
+/// `log list` indexes it.
+pub fn index_record(record: &Path, url: Option<&str>) {
+    let dir = match record.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if let Err(e) = sled_catalog::open(dir, url).and_then(|mut c| c.index(record)) {
+        eprintln!(
+            "warning: the record is not in the catalog yet ({e:#}); `sledctl log list` adds it"
+        );
     }
 }
 
@@ -172,8 +236,13 @@ fn listing(r: &sled_catalog::Row) -> Listing {
     }
 }
 
-fn list(dir: &Path, as_json: bool, filter: &sled_catalog::Filter) -> anyhow::Result<ExitCode> {
-    let mut cat = open_catalog(dir)?;
+fn list(
+    dir: &Path,
+    url: Option<&str>,
+    as_json: bool,
+    filter: &sled_catalog::Filter,
+) -> anyhow::Result<ExitCode> {
+    let mut cat = open_catalog(dir, url)?;
     // Records written since the last look (or by a run that crashed before indexing).
     let sync = cat.sync()?;
     let rows = cat.list(filter)?;
@@ -201,8 +270,8 @@ fn list(dir: &Path, as_json: bool, filter: &sled_catalog::Filter) -> anyhow::Res
     Ok(ExitCode::SUCCESS)
 }
 
-fn index(dir: &Path, rebuild: bool) -> anyhow::Result<ExitCode> {
-    let mut cat = open_catalog(dir)?;
+fn index(dir: &Path, url: Option<&str>, rebuild: bool) -> anyhow::Result<ExitCode> {
+    let mut cat = open_catalog(dir, url)?;
     let r = if rebuild { cat.rebuild()? } else { cat.sync()? };
     for (_, why) in &r.unreadable {
         eprintln!("not indexed: {why}");
@@ -214,7 +283,7 @@ fn index(dir: &Path, rebuild: bool) -> anyhow::Result<ExitCode> {
         r.unchanged,
         r.removed,
         r.unreadable.len(),
-        dir.join(sled_catalog::FILE_NAME).display()
+        cat.store().location()
     ))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -188,17 +188,6 @@ pub fn calibration_gate(loaded: &Loaded, opts: &RunOptions) -> Result<()> {
     Ok(sled_host::setup::refuse_expired(&loaded.rig, &check)?)
 }
 
-/// Adds a finished record to its directory's catalog. A failure only warns: the
-/// record is the source of truth and the next `log list` indexes it.
-pub fn index_record(record: &Path) {
-    let dir = record.parent().unwrap_or(Path::new("."));
-    if let Err(e) = sled_catalog::Catalog::open_sqlite(dir).and_then(|mut c| c.index(record)) {
-        eprintln!(
-            "warning: the record is not in the catalog yet ({e}); `sledctl log list` adds it"
-        );
-    }
-}
-
 /// `abort` typed on stdin (a line) aborts the shot, like Ctrl-C.
 pub fn abort_on_stdin(flag: Arc<AtomicBool>) {
     let _ = std::thread::Builder::new()
@@ -401,7 +390,7 @@ pub fn finish(
     obs: &mut Terminal,
 ) -> Result<(ExitCode, Option<PathBuf>)> {
     if let Some(rec) = &r.record {
-        index_record(rec);
+        super::log::index_record(rec, plan.req.rig.catalog.url.as_deref());
     }
     let (report, report_error) = match (&r.record, opts.no_report) {
         (Some(rec), false) => {

@@ -28,6 +28,8 @@
 //!             writing it to its own directory fails (default: the user's state directory)
 //! [sensors]   file: the rig's sensor file (relative to the rig file; see
 //!             crate::sensor), which every DAQ channel's `sensor` names
+//! [catalog]   url: a PostgreSQL server for the catalog of the rig's records
+//!             (`postgres://…`; default: SQLite beside the records; see crate::catalog)
 //! [mock]      the mock rig's own section (crate::mock)
 //! ```
 //!
@@ -256,6 +258,8 @@ pub struct RigConfig {
     /// The sensors of that file, once [`crate::sensor::resolve`]d against the
     /// channels (empty before, and for a rig without a sensor file).
     pub sensors: Vec<crate::sensor::Sensor>,
+    /// Where the catalog of the rig's records is kept (`[catalog]`).
+    pub catalog: crate::catalog::CatalogSection,
 }
 
 impl RigConfig {

@@ -577,6 +577,7 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         t.finish(ctx);
         f.map(|f| f.value)
     });
+    let catalog = crate::catalog::parse(root.opt_table(ctx, "catalog"), ctx);
     root.finish(ctx);
     if !node_ok || !channels_ok {
         return None;
@@ -595,5 +596,6 @@ pub(crate) fn parse(mut root: Table<'_, '_>, ctx: &mut Ctx<'_>) -> Option<RigCon
         record,
         sensor_file,
         sensors: Vec::new(),
+        catalog,
     })
 }
