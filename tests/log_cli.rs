@@ -630,7 +630,12 @@ def info(ch, label):
         v = ch.get_info(label)
     else:
         v = dict(ch.info).get(label)
-    return None if v is None else str(v)
+    if v is None:
+        return None
+    # pyisomme reads a date field as a date: it must be one.
+    if hasattr(v, "strftime"):
+        return "date:" + v.strftime("%Y-%m-%d")
+    return str(v)
 
 iso = Isomme().read(sys.argv[1])
 out = []
@@ -721,11 +726,27 @@ fn a_shots_sensors_reach_log_info_and_the_iso_mme_export() {
                 with_sensor += 1;
                 assert_eq!(c["serial"], u.sensor.serial.as_str(), "{c}");
                 assert_eq!(c["sensitivity"], u.sensor.sensitivity.as_str(), "{c}");
-                assert_eq!(c["calibrated"], u.sensor.calibrated.to_string(), "{c}");
+                // Parsed as a date by pyisomme, not kept as text.
+                assert_eq!(
+                    c["calibrated"],
+                    format!("date:{}", u.sensor.calibrated),
+                    "{c}"
+                );
             }
-            None => assert_eq!(c["serial"], "NOVALUE", "{c}"),
+            // No sensor (the sled's own signals): NOVALUE, which pyisomme reads as none.
+            None => assert!(
+                c["serial"].is_null() && c["calibrated"].is_null(),
+                "{c}"
+            ),
         }
     }
-    // The load cells and the dummy's accelerometers are ISO-MME coded: all exported.
-    assert!(with_sensor >= 6, "{chans:?}");
+    // Every sensor whose channel has an ISO-MME code was exported with its fields
+    // (the mock rig: the belt cell and the dummy's four accelerometers).
+    let rig = sled_config::builtin::mock_rig().unwrap();
+    let coded = used
+        .iter()
+        .filter(|u| rig.channel(&u.channel).is_some_and(|c| c.iso_mme.is_some()))
+        .count();
+    assert!(coded >= 5, "{coded}");
+    assert_eq!(with_sensor, coded, "{chans:?}");
 }
