@@ -500,7 +500,8 @@ fn a_bad_catalog_url_is_refused_naming_it() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(
-        out.contains("rig.toml:") && out.contains("catalog.url: `db.lab/sledctl` is not a PostgreSQL URL"),
+        out.contains("rig.toml:")
+            && out.contains("catalog.url: `db.lab/sledctl` is not a PostgreSQL URL"),
         "{out}"
     );
     let o = sledctl(&["log", "list", d, "--rig", rig.to_str().unwrap()]);
@@ -519,7 +520,8 @@ fn a_bad_catalog_url_is_refused_naming_it() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("the catalog postgresql:///sledctl?user=lab&password=***") && err.contains("connecting"),
+        err.contains("the catalog postgresql:///sledctl?user=lab&password=***")
+            && err.contains("connecting"),
         "{err}"
     );
     assert!(!err.contains("hunter2"), "{err}");
@@ -577,10 +579,26 @@ mod postgres {
         let o = sledctl(&["config", "check", rig.to_str().unwrap()]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
         let r = records.to_str().unwrap();
-        let out = stdout(&sledctl(&["log", "index", r, "--rig", rig.to_str().unwrap()]));
-        assert!(out.contains("1 record(s) indexed") && out.contains("postgresql://"), "{out}");
+        let out = stdout(&sledctl(&[
+            "log",
+            "index",
+            r,
+            "--rig",
+            rig.to_str().unwrap(),
+        ]));
+        assert!(
+            out.contains("1 record(s) indexed") && out.contains("postgresql://"),
+            "{out}"
+        );
         let js: serde_json::Value = serde_json::from_str(&stdout(&sledctl(&[
-            "log", "list", r, "--json", "--catalog", &url, "--where", "belt_load > 5 kN",
+            "log",
+            "list",
+            r,
+            "--json",
+            "--catalog",
+            &url,
+            "--where",
+            "belt_load > 5 kN",
         ])))
         .unwrap();
         assert_eq!(js[0]["test_id"], "r1", "{js}");
@@ -614,7 +632,10 @@ fn the_postgres_tests_pass_on_a_throwaway_server() {
         eprintln!("{se}");
         return;
     }
-    assert!(so.contains("test result: ok. 2 passed; 0 failed"), "{so}\n{se}");
+    assert!(
+        so.contains("test result: ok. 2 passed; 0 failed"),
+        "{so}\n{se}"
+    );
     assert!(!se.contains("SKIPPED"), "{se}");
 }
 
@@ -659,7 +680,15 @@ print(json.dumps(out))
 fn a_shots_sensors_reach_log_info_and_the_iso_mme_export() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().to_str().unwrap();
-    let o = sledctl(&["demo", "--out", d, "--corridor", "0", "--no-report", "--json"]);
+    let o = sledctl(&[
+        "demo",
+        "--out",
+        d,
+        "--corridor",
+        "0",
+        "--no-report",
+        "--json",
+    ]);
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["outcome"], "completed", "{v}");
     let record = v["record"].as_str().unwrap().to_string();
@@ -668,7 +697,10 @@ fn a_shots_sensors_reach_log_info_and_the_iso_mme_export() {
     assert_eq!(used.len(), 9);
     // Text: one line per sensor with channel, serial, calibration and due date.
     let text = stdout(&sledctl(&["log", "info", &record]));
-    assert!(text.contains("\nsensors     calibrations judged on "), "{text}");
+    assert!(
+        text.contains("\nsensors     calibrations judged on "),
+        "{text}"
+    );
     for u in &used {
         let line = text
             .lines()
@@ -734,10 +766,7 @@ fn a_shots_sensors_reach_log_info_and_the_iso_mme_export() {
                 );
             }
             // No sensor (the sled's own signals): NOVALUE, which pyisomme reads as none.
-            None => assert!(
-                c["serial"].is_null() && c["calibrated"].is_null(),
-                "{c}"
-            ),
+            None => assert!(c["serial"].is_null() && c["calibrated"].is_null(), "{c}"),
         }
     }
     // Every sensor whose channel has an ISO-MME code was exported with its fields

@@ -27,8 +27,8 @@ mod sqlite;
 
 pub use error::{CatalogError, Result};
 pub use filter::{Filter, PeakCondition, parse_condition};
-pub use row::{PeakRow, Row, row_of};
 pub use pg::{PgStore, redacted};
+pub use row::{PeakRow, Row, row_of};
 pub use sqlite::SqliteStore;
 
 use std::path::{Path, PathBuf};

@@ -33,7 +33,7 @@ use crate::sql::{Arg, ORDER_BY};
 const SCHEMA_VERSION: i32 = 1;
 
 /// The key of the advisory lock the schema is created under ("sledctl" in ASCII).
-const SCHEMA_LOCK: i64 = 0x736c_6564_6374_6c;
+const SCHEMA_LOCK: i64 = 0x0073_6c65_6463_746c;
 
 /// How long to wait for the server before giving up.
 const CONNECT_TIMEOUT_S: u64 = 10;
@@ -156,7 +156,9 @@ impl PgStore {
 
     fn create_schema(&self) -> Result<()> {
         let mut c = self.client.borrow_mut();
-        let mut tx = c.transaction().map_err(self.err("starting a transaction"))?;
+        let mut tx = c
+            .transaction()
+            .map_err(self.err("starting a transaction"))?;
         tx.execute("SELECT pg_advisory_xact_lock($1)", &[&SCHEMA_LOCK])
             .map_err(self.err("locking the schema"))?;
         let exists: bool = tx
@@ -187,7 +189,9 @@ impl PgStore {
     /// Adds many rows in one transaction (the benchmark's synthetic catalog).
     pub fn upsert_all(&mut self, rows: &[Row]) -> Result<()> {
         let mut c = self.client.borrow_mut();
-        let mut tx = c.transaction().map_err(self.err("starting a transaction"))?;
+        let mut tx = c
+            .transaction()
+            .map_err(self.err("starting a transaction"))?;
         let del = tx
             .prepare("DELETE FROM sledctl_records WHERE dir = $1 AND path = $2")
             .map_err(self.err("writing a record's row"))?;

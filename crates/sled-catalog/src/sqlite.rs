@@ -9,8 +9,8 @@ use rusqlite::{Connection, params, params_from_iter};
 use crate::Store;
 use crate::error::{CatalogError, Result};
 use crate::filter::Filter;
-use crate::sql::{Arg, ORDER_BY};
 use crate::row::{PeakRow, Row, ratings_of, ratings_text, sensors_of, sensors_text};
+use crate::sql::{Arg, ORDER_BY};
 
 /// Bumped when the tables change: an older catalog is rebuilt from the files.
 const SCHEMA_VERSION: i64 = 1;

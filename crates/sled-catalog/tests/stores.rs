@@ -14,7 +14,9 @@
 
 use std::path::{Path, PathBuf};
 
-use sled_catalog::{Catalog, CatalogError, Filter, PeakRow, Row, SqliteStore, Store, parse_condition};
+use sled_catalog::{
+    Catalog, CatalogError, Filter, PeakRow, Row, SqliteStore, Store, parse_condition,
+};
 use sled_record::{Outcome, Peak, RecordOptions, RecordSpec, RecordSummary, Recorder, SignalKind};
 
 fn write(dir: &Path, id: &str, seat: &str, pulse: &str, belt_lbf: f64, abort: bool) -> PathBuf {
@@ -238,8 +240,20 @@ fn row(dir: &Path, id: &str, date: &str, seat: &str, belt_lbf: f64) -> Row {
         .into(),
         sensors: vec!["BLT-7731".into(), "ACC-51001".into()],
         peaks: vec![
-            peak("belt_load", "measured", belt_lbf, "lbf", belt_lbf * 4.448_221_615_260_5),
-            peak("belt_load", "sim.lockstep", -belt_lbf, "lbf", -belt_lbf * 4.448_221_615_260_5),
+            peak(
+                "belt_load",
+                "measured",
+                belt_lbf,
+                "lbf",
+                belt_lbf * 4.448_221_615_260_5,
+            ),
+            peak(
+                "belt_load",
+                "sim.lockstep",
+                -belt_lbf,
+                "lbf",
+                -belt_lbf * 4.448_221_615_260_5,
+            ),
             // A unit the catalog does not know: kept, never matched by a comparison.
             peak("odd", "measured", 3.0, "furlong", f64::NAN),
         ],
@@ -257,7 +271,7 @@ fn rows_round_trip_and_sort_bytewise<K: Kind>(kind: &K) {
     let mut store = kind.store(dir);
     // Same day: sorted by start time, then test id, bytewise (`T` before `a`
     // before `t`, whatever the server's locale).
-    let rows = vec![
+    let rows = [
         row(dir, "T0", "2026-03-01", "B", 5100.0),
         row(dir, "a1", "2026-03-01", "B", 4900.0),
         row(dir, "t1", "2026-03-01", "A", 6000.0),
@@ -306,13 +320,18 @@ fn rows_round_trip_and_sort_bytewise<K: Kind>(kind: &K) {
     let mut known: Vec<String> = store.known().unwrap().into_iter().map(|k| k.0).collect();
     known.sort();
     assert_eq!(known.len(), 4);
-    assert!(store
-        .known()
-        .unwrap()
-        .iter()
-        .all(|(_, b, m)| *b == 2_000_000_000_000 && *m == -5));
+    assert!(
+        store
+            .known()
+            .unwrap()
+            .iter()
+            .all(|(_, b, m)| *b == 2_000_000_000_000 && *m == -5)
+    );
     store.remove(&rows[1].path).unwrap();
-    assert_eq!(ids(&store.query(&Filter::default()).unwrap()), ["b2", "T0", "t1"]);
+    assert_eq!(
+        ids(&store.query(&Filter::default()).unwrap()),
+        ["b2", "T0", "t1"]
+    );
     store.clear().unwrap();
     assert!(store.query(&Filter::default()).unwrap().is_empty());
     assert!(store.peak_names().unwrap().is_empty());
@@ -356,7 +375,8 @@ mod postgres {
 
     #[test]
     fn records_are_indexed_filtered_kept_in_step_and_rebuilt() {
-        if let Some(url) = server("postgres::records_are_indexed_filtered_kept_in_step_and_rebuilt") {
+        if let Some(url) = server("postgres::records_are_indexed_filtered_kept_in_step_and_rebuilt")
+        {
             super::records_are_indexed_filtered_kept_in_step_and_rebuilt(&Pg(url));
         }
     }
@@ -388,8 +408,15 @@ mod postgres {
         assert_eq!(ids(&ca.list(&Filter::default()).unwrap()), ["a1"]);
         // The rows' paths are absolute: another analyst's view of the same directory.
         let rows = cb.list(&Filter::default()).unwrap();
-        assert!(rows.iter().all(|r| Path::new(&r.path).is_absolute()), "{rows:?}");
-        assert!(cb.store().location().contains("records of /"), "{}", cb.store().location());
+        assert!(
+            rows.iter().all(|r| Path::new(&r.path).is_absolute()),
+            "{rows:?}"
+        );
+        assert!(
+            cb.store().location().contains("records of /"),
+            "{}",
+            cb.store().location()
+        );
     }
 
     #[test]
@@ -402,7 +429,10 @@ mod postgres {
         );
         let e = Catalog::open_postgres(tmp.path(), &url).unwrap_err();
         let text = format!("{e}");
-        assert!(text.contains("the catalog postgresql:///sledctl") && text.contains("connecting"), "{text}");
+        assert!(
+            text.contains("the catalog postgresql:///sledctl") && text.contains("connecting"),
+            "{text}"
+        );
         assert!(!text.contains("hunter2"), "{text}");
     }
 }

@@ -98,7 +98,10 @@ mod tests {
         );
         let good = format!("{rig}\n[catalog]\nurl = \"postgres://sled@db.lab/sledctl\"\n");
         let r = crate::parse_rig("rig.toml", &good).unwrap();
-        assert_eq!(r.catalog.url.as_deref(), Some("postgres://sled@db.lab/sledctl"));
+        assert_eq!(
+            r.catalog.url.as_deref(),
+            Some("postgres://sled@db.lab/sledctl")
+        );
         assert_eq!(crate::parse_rig("rig.toml", rig).unwrap().catalog.url, None);
         // An unknown key is refused like everywhere else.
         let typo = format!("{rig}\n[catalog]\nurll = \"postgres://db/x\"\n");

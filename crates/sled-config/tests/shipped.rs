@@ -60,7 +60,10 @@ fn the_mock_sensors_are_not_due_for_five_years() {
     const MARGIN_DAYS: i64 = 5 * 366;
     let today = sled_time::today_utc();
     let mut files = 0;
-    for (path, text) in builtin::FILES.iter().filter(|(p, _)| p.contains("/sensors/")) {
+    for (path, text) in builtin::FILES
+        .iter()
+        .filter(|(p, _)| p.contains("/sensors/"))
+    {
         files += 1;
         let f = sled_config::parse_sensors(path, text).unwrap_or_else(|e| panic!("{e}"));
         assert!(!f.sensors.is_empty(), "{path}");
