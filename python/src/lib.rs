@@ -21,7 +21,8 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use sled_analysis::cfc::{
-    Cfc, Convention, EndTreatment, Extension, FilterOptions, PadLength, StartUp, filter_cfc,
+    Cfc, Convention, EndTreatment, Extension, FilterOptions, FilterSummary, PadLength, StartUp,
+    filter_cfc,
 };
 use sled_analysis::curve::{Curve, TimeBase, resample_linear};
 use sled_analysis::iso18571::{Iso18571Params, iso18571};
@@ -437,45 +438,31 @@ fn filter_cfc_raw<'py>(
 ) -> PyResult<(Bound<'py, PyBytes>, String)> {
     let x = floats("values", values)?;
     let class = Cfc::new(cfc).map_err(|e| Fail::Value(format!("cfc={cfc}: {}", chain(&e))))?;
-    let corner_tolerance = corner_tolerance_pct / 100.0;
-    let options = if iso6487 {
-        FilterOptions {
-            convention: Convention::Iso6487,
-            ends: EndTreatment::iso6487_annex_a(),
-            corner_tolerance,
-        }
+    let named =
+        |what: &str, text: &str, why: String| Fail::Value(format!("{what}=`{text}`: {why}"));
+    let ends = if iso6487 {
+        EndTreatment::iso6487_annex_a()
     } else {
-        let named =
-            |what: &str, text: &str, why: String| Fail::Value(format!("{what}=`{text}`: {why}"));
-        let extension = Extension::parse(padding).map_err(|why| named("padding", padding, why))?;
-        let start = StartUp::parse(start).map_err(|why| named("start", start, why))?;
-        let convention =
-            Convention::parse(convention).map_err(|why| named("convention", convention, why))?;
-        FilterOptions {
-            convention,
-            ends: EndTreatment {
-                extension,
-                length: PadLength::parse(pad_length).map_err(Fail::Value)?,
-                start,
-            },
-            corner_tolerance,
+        EndTreatment {
+            extension: Extension::parse(padding).map_err(|why| named("padding", padding, why))?,
+            length: PadLength::parse(pad_length).map_err(Fail::Value)?,
+            start: StartUp::parse(start).map_err(|why| named("start", start, why))?,
         }
     };
+    let convention = if iso6487 {
+        Convention::Iso6487
+    } else {
+        Convention::parse(convention).map_err(|why| named("convention", convention, why))?
+    };
+    let options = FilterOptions::chosen(iso6487, convention, ends, corner_tolerance_pct);
     let (out, summary) = detached(py, move || {
         let f = filter_cfc(&x, rate_hz, class, &options)
             .map_err(|e| Fail::Value(format!("cannot filter with {class}: {}", chain(&e))))?;
-        let summary = serde_json::json!({
-            "samples": x.len(),
-            "sample_rate_hz": rate_hz,
-            "cfc": class.class(),
-            "convention": options.convention,
-            "ends": options.ends,
-            "pad_samples": f.pad_samples,
-            "design_frequency_hz": f.design.design_frequency_hz(),
-            "minus_3db_hz": f.minus_3db_hz,
-            "warnings": f.warnings.iter().map(ToString::to_string).collect::<Vec<_>>(),
-        });
-        Ok((to_bytes(&f.values), summary.to_string()))
+        let warnings = f.warnings.iter().map(ToString::to_string).collect();
+        let summary = FilterSummary::of(x.len(), rate_hz, class, &options, &f, warnings);
+        let summary = serde_json::to_string(&summary)
+            .map_err(|e| Fail::Value(format!("the filter summary: {e}")))?;
+        Ok((to_bytes(&f.values), summary))
     })?;
     Ok((PyBytes::new(py, &out), summary))
 }

@@ -356,6 +356,16 @@ impl Extension {
     pub fn parse(text: &str) -> std::result::Result<Extension, String> {
         by_name(&Self::NAMES, text)
     }
+
+    /// One line saying what the extension does, for a command's help.
+    pub fn help(self) -> &'static str {
+        match self {
+            Extension::Odd => "Odd (point) reflection about the end sample: keeps value and slope",
+            Extension::Even => "Mirror reflection",
+            Extension::Constant => "The end sample held",
+            Extension::None => "No extension",
+        }
+    }
 }
 
 /// How many samples each end is extended by.
@@ -384,25 +394,29 @@ impl PadLength {
             Some(i) => (t[..i].trim(), t[i..].trim()),
             None => (t, ""),
         };
+        let usage = "(10 ms, 0.01 s, 100 samples)";
         let value: f64 = number
             .parse()
             .ok()
             .filter(|v: &f64| v.is_finite() && *v >= 0.0)
-            .ok_or_else(|| format!("--pad-length '{text}': expected a non-negative number with a unit (10 ms, 0.01 s, 100 samples)"))?;
+            .ok_or_else(|| {
+                format!("--pad-length '{text}': expected a non-negative number with a unit {usage}")
+            })?;
         match unit {
-            "s" => Ok(PadLength::Seconds(value)),
-            "ms" => Ok(PadLength::Seconds(value / 1e3)),
-            "us" | "µs" => Ok(PadLength::Seconds(value / 1e6)),
             "samples" | "sample" if value.fract() == 0.0 => Ok(PadLength::Samples(value as usize)),
             "samples" | "sample" => Err(format!(
                 "--pad-length '{text}': a number of samples must be whole"
             )),
-            "" => Err(format!(
-                "--pad-length '{text}': say the unit (10 ms, 0.01 s, 100 samples)"
-            )),
-            other => Err(format!(
-                "--pad-length '{text}': unknown unit '{other}' (use s, ms, us or samples)"
-            )),
+            "" => Err(format!("--pad-length '{text}': say the unit {usage}")),
+            // A duration in any unit of time, read by `sled-units`.
+            _ => sled_units::parse_as(t, &sled_units::Expected::dim(sled_units::Dimension::TIME))
+                .map(|q| PadLength::Seconds(q.value_si()))
+                .map_err(|e| match e {
+                    sled_units::UnitError::UnknownUnit { unit, .. } => format!(
+                        "--pad-length '{text}': unknown unit '{unit}' (use a time such as s, ms, us, or samples)"
+                    ),
+                    e => format!("--pad-length '{text}': {e} (or a number of samples)"),
+                }),
         }
     }
 }
@@ -434,6 +448,17 @@ impl StartUp {
     /// The start-up of a name (`steady`); the error lists the names.
     pub fn parse(text: &str) -> std::result::Result<StartUp, String> {
         by_name(&Self::NAMES, text)
+    }
+
+    /// One line saying how a pass starts, for a command's help.
+    pub fn help(self) -> &'static str {
+        match self {
+            StartUp::SteadyState => "In the steady state of the first sample (scipy's filtfilt)",
+            StartUp::Rest => "From zero state",
+            StartUp::MeanOfFirstTen => {
+                "First two outputs at the mean of the first ten inputs (ISO 6487 example)"
+            }
+        }
     }
 }
 
@@ -660,6 +685,74 @@ impl Default for FilterOptions {
     }
 }
 
+impl FilterOptions {
+    /// The options as `sledctl filter` and the Python package take them:
+    /// ISO 6487's example algorithm (`iso6487`: its convention and end
+    /// treatment, [`EndTreatment::iso6487_annex_a`]) or the given ones, with
+    /// the corner tolerance in percent.
+    pub fn chosen(
+        iso6487: bool,
+        convention: Convention,
+        ends: EndTreatment,
+        corner_tolerance_pct: f64,
+    ) -> Self {
+        let corner_tolerance = corner_tolerance_pct / 100.0;
+        if iso6487 {
+            return Self {
+                convention: Convention::Iso6487,
+                ends: EndTreatment::iso6487_annex_a(),
+                corner_tolerance,
+            };
+        }
+        Self {
+            convention,
+            ends,
+            corner_tolerance,
+        }
+    }
+}
+
+/// What was done to a filtered channel, as `sledctl filter --json` and the
+/// Python package's `filter_cfc` report it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FilterSummary {
+    pub samples: usize,
+    pub sample_rate_hz: f64,
+    pub cfc: f64,
+    pub convention: Convention,
+    pub ends: EndTreatment,
+    pub pad_samples: usize,
+    pub design_frequency_hz: f64,
+    pub minus_3db_hz: f64,
+    pub warnings: Vec<String>,
+}
+
+impl FilterSummary {
+    /// The summary of `filtered`, `samples` long at `sample_rate_hz`, filtered
+    /// with `cfc` and `options`; `warnings` are the caller's (the filter's
+    /// own and any about the input).
+    pub fn of(
+        samples: usize,
+        sample_rate_hz: f64,
+        cfc: Cfc,
+        options: &FilterOptions,
+        filtered: &Filtered,
+        warnings: Vec<String>,
+    ) -> Self {
+        Self {
+            samples,
+            sample_rate_hz,
+            cfc: cfc.class(),
+            convention: options.convention,
+            ends: options.ends,
+            pad_samples: filtered.pad_samples,
+            design_frequency_hz: filtered.design.design_frequency_hz(),
+            minus_3db_hz: filtered.minus_3db_hz,
+            warnings,
+        }
+    }
+}
+
 /// The default [`FilterOptions::corner_tolerance`]: 3 %. CFC 1000 at
 /// 10 kHz (+6.1 %) is warned about, at 20 kHz (+2.3 %) it is not.
 pub const DEFAULT_CORNER_TOLERANCE: f64 = 0.03;
@@ -728,6 +821,68 @@ mod tests {
         assert!(PadLength::parse("1.5 samples").is_err());
         assert!(PadLength::parse("10 furlongs").is_err());
         assert!(PadLength::parse("-1 ms").is_err());
+        // Any unit of time, through sled-units.
+        assert_eq!(
+            PadLength::parse("10000 us").unwrap(),
+            PadLength::Seconds(0.01)
+        );
+        assert_eq!(
+            PadLength::parse("10000 µs").unwrap(),
+            PadLength::Seconds(0.01)
+        );
+        let e = PadLength::parse("10 kg").unwrap_err();
+        assert!(
+            e.starts_with("--pad-length '10 kg': expected a time"),
+            "{e}"
+        );
+        assert!(
+            PadLength::parse("100")
+                .unwrap_err()
+                .contains("say the unit")
+        );
+        let e = PadLength::parse("10 furlongs").unwrap_err();
+        assert!(
+            e.starts_with("--pad-length '10 furlongs': unknown unit 'furlongs'"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn iso6487_replaces_the_convention_and_the_ends() {
+        let ends = EndTreatment::scipy(Extension::Even, 7);
+        let given = FilterOptions::chosen(false, Convention::SaeJ211, ends, 5.0);
+        assert_eq!(given.ends, ends);
+        assert_eq!(given.convention, Convention::SaeJ211);
+        assert!((given.corner_tolerance - 0.05).abs() < 1e-15);
+        let iso = FilterOptions::chosen(true, Convention::SaeJ211, ends, 3.0);
+        assert_eq!(iso.convention, Convention::Iso6487);
+        assert_eq!(iso.ends, EndTreatment::iso6487_annex_a());
+        assert_eq!(iso.corner_tolerance, 0.03);
+    }
+
+    #[test]
+    fn the_summary_says_what_was_done() {
+        let x: Vec<f64> = (0..200).map(|i| f64::from(i % 7)).collect();
+        let opts = FilterOptions::default();
+        let cfc = Cfc::new(60.0).unwrap();
+        let f = filter_cfc(&x, 10_000.0, cfc, &opts).unwrap();
+        let s = FilterSummary::of(x.len(), 10_000.0, cfc, &opts, &f, vec!["w".into()]);
+        assert_eq!(
+            (s.samples, s.cfc, s.pad_samples),
+            (200, 60.0, f.pad_samples)
+        );
+        assert_eq!(s.design_frequency_hz, f.design.design_frequency_hz());
+        assert_eq!(s.minus_3db_hz, f.minus_3db_hz);
+        assert_eq!(s.warnings, ["w"]);
+    }
+
+    #[test]
+    fn option_names_have_help() {
+        for (_, e) in Extension::NAMES {
+            assert!(!e.help().is_empty());
+        }
+        assert_eq!(Extension::Even.help(), "Mirror reflection");
+        assert_eq!(StartUp::Rest.help(), "From zero state");
     }
 
     #[test]

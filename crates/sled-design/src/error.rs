@@ -78,6 +78,19 @@ pub enum DesignError {
         /// Head velocity relative to the seat back at bottoming, in/s.
         velocity_in_s: f64,
     },
+    /// A load-limiter input neither given nor taken from a Table IV case
+    /// (named by the command's flag, as the tools' texts are).
+    #[error("--{flag} is required (or start from --case 1|2)")]
+    Missing {
+        /// The flag: n, mu, d, c, t, r, E, Syp or b.
+        flag: &'static str,
+    },
+    /// A Table IV case the report does not list.
+    #[error("Table IV has cases 1 and 2, not {0}")]
+    UnknownCase(u8),
+    /// A value given as text that cannot be read (its unit, its form).
+    #[error("{0}")]
+    Input(String),
     /// A root search found no solution in its bracket.
     #[error("no solution: {0}")]
     NoSolution(String),

@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::DesignError;
-use crate::floor::{Bulge, Warp};
+use crate::floor::{self, Bulge, Warp};
 use crate::head_impact::{
     self, CurvePoint, Cushion, CushionCheck, FoamCurve, Governing, Head, HeadShape, ImpactModel,
     ImpactResult, ImpactSample, ImpactSettings, ImpactSummary, LimitingVelocity, RiseShape,
@@ -32,6 +32,57 @@ pub struct LoadLimiterReport {
     pub terms: LoadLimiterTerms,
     /// The Table IV case the inputs started from, if any.
     pub table_iv_case: Option<TableIvCase>,
+}
+
+/// The inputs of Eq. 67 as `sledctl design load-limiter` is given them:
+/// a Table IV case to start from, and each value that overrides it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LoadLimiterGiven {
+    /// Table IV case 1 or 2.
+    pub case: Option<u8>,
+    pub n: Option<f64>,
+    pub mu: Option<f64>,
+    pub d_in: Option<f64>,
+    pub c_in: Option<f64>,
+    pub t_in: Option<f64>,
+    pub r_in: Option<f64>,
+    pub e_psi: Option<f64>,
+    pub syp_psi: Option<f64>,
+    pub b_in: Option<f64>,
+}
+
+impl LoadLimiterGiven {
+    /// The Table IV case started from, and the input: each value as given,
+    /// else the case's; the error names the first value neither gives (by
+    /// its flag).
+    pub fn resolve(&self) -> Result<(LoadLimiterInput, Option<TableIvCase>), DesignError> {
+        let base = match self.case {
+            None => None,
+            Some(n) => Some(
+                load_limiter::TABLE_IV
+                    .into_iter()
+                    .find(|c| c.case == n)
+                    .ok_or(DesignError::UnknownCase(n))?,
+            ),
+        };
+        let pick = |flag: &'static str, given: Option<f64>, of: fn(&LoadLimiterInput) -> f64| {
+            given
+                .or(base.map(|b| of(&b.input)))
+                .ok_or(DesignError::Missing { flag })
+        };
+        let input = LoadLimiterInput {
+            n: pick("n", self.n, |i| i.n)?,
+            mu: pick("mu", self.mu, |i| i.mu)?,
+            d_in: pick("d", self.d_in, |i| i.d_in)?,
+            c_in: pick("c", self.c_in, |i| i.c_in)?,
+            t_in: pick("t", self.t_in, |i| i.t_in)?,
+            r_in: pick("r", self.r_in, |i| i.r_in)?,
+            e_psi: pick("E", self.e_psi, |i| i.e_psi)?,
+            syp_psi: pick("Syp", self.syp_psi, |i| i.syp_psi)?,
+            b_in: pick("b", self.b_in, |i| i.b_in)?,
+        };
+        Ok((input, base))
+    }
 }
 
 impl LoadLimiterReport {
@@ -166,6 +217,50 @@ pub fn warp_text(w: &Warp) -> String {
 }
 
 // ---------------------------------------------------------------- head impact
+
+/// How the floor's warpage is given: the angle β, or the displacement Δ of
+/// one corner out of the plane of the other three (β = Δ/d, Eq. 74).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Warpage {
+    /// β, rad.
+    AngleRad(f64),
+    /// Δ, in.
+    CornerIn(f64),
+}
+
+/// Eqs. 73–77 for a seat pan of rigidity `k_in_lb_per_rad` on legs `d_in`
+/// apart over a floor warped by `warpage`.
+pub fn warp_of(k_in_lb_per_rad: f64, warpage: Warpage, d_in: f64) -> Result<Warp, DesignError> {
+    let beta_rad = match warpage {
+        Warpage::AngleRad(b) => b,
+        Warpage::CornerIn(c) => floor::warpage_angle_rad(c, d_in)
+            .map_err(|e| DesignError::within("floor warpage angle (Eq. 74)", e))?,
+    };
+    floor::warp(k_in_lb_per_rad, beta_rad, d_in)
+        .map_err(|e| DesignError::within("floor warping (Eqs. 73-77)", e))
+}
+
+/// Head semi-axes as the command line gives them,
+/// `half-breadth,half-height,depth` (`3in,4.5in,114.3mm`; a plain number in
+/// in), checked.
+pub fn parse_semi_axes_in(text: &str) -> Result<HeadShape, DesignError> {
+    let parts: Vec<&str> = text.split(',').collect();
+    let [a, b, c] = parts.as_slice() else {
+        return Err(DesignError::Input(format!(
+            "\"{text}\": give three lengths half-breadth,half-height,depth (e.g. 3in,4.5in,4.5in)"
+        )));
+    };
+    let length = |t: &str| {
+        sled_units::report_units::length_in(t).map_err(|e| DesignError::Input(e.to_string()))
+    };
+    let shape = HeadShape {
+        half_breadth_in: length(a)?,
+        half_height_in: length(b)?,
+        depth_in: length(c)?,
+    };
+    shape.validate()?;
+    Ok(shape)
+}
 
 /// Wraps an error as one step, `what`, of the set-up.
 fn within(what: &'static str) -> impl Fn(DesignError) -> DesignError {
@@ -688,6 +783,79 @@ mod tests {
             strain_limit: 0.8,
             step_s: 5e-6,
         }
+    }
+
+    #[test]
+    fn load_limiter_inputs_start_from_a_case_and_name_what_is_missing() {
+        let (input, case) = LoadLimiterGiven {
+            case: Some(2),
+            t_in: Some(0.1),
+            ..LoadLimiterGiven::default()
+        }
+        .resolve()
+        .unwrap();
+        assert_eq!(case, Some(TABLE_IV[1]));
+        assert_eq!(input.t_in, 0.1);
+        assert_eq!(input.d_in, TABLE_IV[1].input.d_in);
+        let e = LoadLimiterGiven {
+            n: Some(4.0),
+            mu: Some(0.47),
+            ..LoadLimiterGiven::default()
+        }
+        .resolve()
+        .unwrap_err();
+        assert_eq!(e.to_string(), "--d is required (or start from --case 1|2)");
+        let given = LoadLimiterGiven {
+            n: Some(1.0),
+            mu: Some(0.1),
+            d_in: Some(0.3),
+            c_in: Some(0.7),
+            t_in: Some(0.1),
+            r_in: Some(0.5),
+            e_psi: Some(1e7),
+            syp_psi: Some(3e4),
+            b_in: Some(1.0),
+            case: None,
+        };
+        assert_eq!(given.resolve().unwrap().0.b_in, 1.0);
+        let e = LoadLimiterGiven {
+            case: Some(3),
+            ..given
+        }
+        .resolve()
+        .unwrap_err();
+        assert_eq!(e, DesignError::UnknownCase(3));
+    }
+
+    #[test]
+    fn warpage_is_an_angle_or_a_corner_displacement() {
+        let by_angle = warp_of(50_000.0, Warpage::AngleRad(0.1), 15.0).unwrap();
+        let by_corner = warp_of(50_000.0, Warpage::CornerIn(1.5), 15.0).unwrap();
+        assert_eq!(by_angle, by_corner);
+        assert!((by_corner.leg_force_lb - 5000.0 / 15.0).abs() < 1e-9);
+        let e = warp_of(50_000.0, Warpage::CornerIn(-1.0), 15.0).unwrap_err();
+        assert!(
+            e.to_string().starts_with("floor warpage angle (Eq. 74): "),
+            "{e}"
+        );
+        let e = warp_of(-1.0, Warpage::AngleRad(0.1), 15.0).unwrap_err();
+        assert!(
+            e.to_string().starts_with("floor warping (Eqs. 73-77): "),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn semi_axes_need_three_lengths() {
+        let s = parse_semi_axes_in("3in,4.5in,114.3mm").unwrap();
+        assert_eq!((s.half_breadth_in, s.half_height_in), (3.0, 4.5));
+        assert!((s.depth_in - 4.5).abs() < 1e-12);
+        let e = parse_semi_axes_in("3in,4in").unwrap_err().to_string();
+        assert!(e.contains("give three lengths"), "{e}");
+        let e = parse_semi_axes_in("3in,4in,5psi").unwrap_err().to_string();
+        assert!(e.contains("expected a length"), "{e}");
+        let e = parse_semi_axes_in("3in,0in,4in").unwrap_err().to_string();
+        assert!(e.contains("head half-height"), "{e}");
     }
 
     #[test]

@@ -5,6 +5,7 @@
 
 use std::collections::BTreeMap;
 
+use crate::Error;
 use crate::bits::{FrameBits, worst_case_bits};
 use crate::dbc::{Activity, Database};
 
@@ -70,6 +71,48 @@ pub struct Rates {
     pub sample_rate_hz: BTreeMap<String, f64>,
 }
 
+impl Rates {
+    /// Sets the frame rate of `name`, which must be a message of `db`.
+    pub fn set_frame_rate(&mut self, db: &Database, name: &str, hz: f64) -> Result<(), Error> {
+        if db.message_by_name(name).is_none() {
+            return Err(Error::BadRate(format!("no message {name} in the DBC")));
+        }
+        self.frames_per_s.insert(name.to_string(), hz);
+        Ok(())
+    }
+
+    /// Sets the sample rate of `name`, which must be a sample-block message
+    /// of `db`.
+    pub fn set_sample_rate(&mut self, db: &Database, name: &str, hz: f64) -> Result<(), Error> {
+        match db.message_by_name(name) {
+            Some(m) if m.sample_shape().is_some() => {}
+            Some(_) => {
+                return Err(Error::BadRate(format!(
+                    "{name} is not a sample-block message"
+                )));
+            }
+            None => return Err(Error::BadRate(format!("no message {name} in the DBC"))),
+        }
+        self.sample_rate_hz.insert(name.to_string(), hz);
+        Ok(())
+    }
+}
+
+/// `NAME=2000Hz` / `NAME=10kHz` / `NAME=2000` (a plain number is in Hz;
+/// `sled_units::parse_rate_hz`): a message and its rate, as `sledctl can
+/// budget --rate` and `--sample-rate` take them.
+pub fn parse_message_rate(text: &str) -> Result<(String, f64), Error> {
+    let bad = |problem: String| Error::BadRate(format!("{text:?}: {problem}"));
+    let (name, v) = text
+        .split_once('=')
+        .ok_or_else(|| bad("expected MESSAGE=RATE, e.g. HOST_Setpoint=2kHz".to_string()))?;
+    let hz = sled_units::parse_rate_hz(v).map_err(|e| match e {
+        sled_units::UnitError::OutOfRange { why, .. } => bad(why),
+        e => bad(e.to_string()),
+    })?;
+    Ok((name.to_string(), hz))
+}
+
 /// One message's share of the bus.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadRow {
@@ -129,5 +172,59 @@ pub fn bus_load(db: &Database, timing: BusTiming, rates: &Rates, phase: Phase) -
         timing,
         rows,
         total,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn message_rates_need_a_name_and_a_rate_in_hz() {
+        assert_eq!(
+            parse_message_rate("DAQ_SEAT_Samples=10kHz").unwrap(),
+            ("DAQ_SEAT_Samples".to_string(), 10e3)
+        );
+        assert_eq!(
+            parse_message_rate("HOST_Setpoint=2000Hz").unwrap().1,
+            2000.0
+        );
+        assert_eq!(parse_message_rate("HOST_Setpoint=2000").unwrap().1, 2000.0);
+        let e = parse_message_rate("HOST_Setpoint").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "\"HOST_Setpoint\": expected MESSAGE=RATE, e.g. HOST_Setpoint=2kHz"
+        );
+        let e = parse_message_rate("HOST_Setpoint=2 s")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("\"HOST_Setpoint=2 s\": expected a rate (Hz, kHz)"),
+            "{e}"
+        );
+        let e = parse_message_rate("HOST_Setpoint=-5Hz")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "\"HOST_Setpoint=-5Hz\": a rate cannot be negative");
+    }
+
+    #[test]
+    fn rates_are_set_only_for_messages_that_take_them() {
+        let db = crate::builtin().unwrap();
+        let mut r = Rates::default();
+        r.set_frame_rate(db, "HOST_Setpoint", 2000.0).unwrap();
+        assert_eq!(r.frames_per_s.get("HOST_Setpoint"), Some(&2000.0));
+        let e = r.set_frame_rate(db, "NOPE", 1.0).unwrap_err().to_string();
+        assert_eq!(e, "no message NOPE in the DBC");
+        r.set_sample_rate(db, "DAQ_SEAT_Samples", 10e3).unwrap();
+        assert_eq!(r.sample_rate_hz.get("DAQ_SEAT_Samples"), Some(&10e3));
+        let e = r
+            .set_sample_rate(db, "HOST_Setpoint", 1.0)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "HOST_Setpoint is not a sample-block message");
+        let e = r.set_sample_rate(db, "NOPE", 1.0).unwrap_err().to_string();
+        assert_eq!(e, "no message NOPE in the DBC");
+        assert_eq!(r.frames_per_s.len() + r.sample_rate_hz.len(), 2);
     }
 }

@@ -64,7 +64,9 @@ impl DecodeStats {
                     .entry(message.to_string())
                     .or_default() += 1;
             }
-            Error::BadFrame(_) | Error::Dbc(_) | Error::BadKey(_) => self.wrong_format += 1,
+            Error::BadFrame(_) | Error::Dbc(_) | Error::BadKey(_) | Error::BadRate(_) => {
+                self.wrong_format += 1
+            }
         }
         self.last_error = Some(err.clone());
     }

@@ -89,4 +89,7 @@ pub enum Error {
     BadFrame(String),
     #[error("DBC: {0}")]
     Dbc(DbcError),
+    /// A message rate that cannot be used (`can budget --rate`).
+    #[error("{0}")]
+    BadRate(String),
 }

@@ -9,7 +9,7 @@
 //! ([`Catalog`], filled from `rig-config/pulses/*.toml` by `sled-config`);
 //! acceptance rules of regulatory pulses ([`AcceptanceRule`]); and the
 //! profiler that turns a target pulse into a command trajectory the rig can
-//! fly ([`profile()`]).
+//! fly ([`profile()`]); and all of these as text for people ([`text`]).
 //!
 //! Units: pulses in s and g (9.80665 m/s²), positive decelerating as Figure
 //! 17 draws them, ΔV in m/s; the profiler in SI. Pure: no I/O, no clock.
@@ -24,6 +24,7 @@ mod pulse;
 mod series;
 pub mod shape;
 mod tabulated;
+pub mod text;
 
 pub use acceptance::{
     AcceptanceCheck, AcceptanceReport, AcceptanceRule, Corridor, CorridorPoint, ImpactOrientation,

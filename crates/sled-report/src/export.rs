@@ -70,6 +70,46 @@ pub struct ExportSummary {
     pub notes: Vec<String>,
 }
 
+impl ExportSummary {
+    /// What was written, for people: the channels of `test_id` with their
+    /// samples, units, codes and files, what was skipped, and the notes.
+    pub fn text(&self, test_id: &str) -> String {
+        let mut out = String::new();
+        _ = writeln!(
+            out,
+            "wrote {} channels of {} as {} into {}",
+            self.channels.len(),
+            test_id,
+            self.format,
+            self.dir.display()
+        );
+        if let Some(mme) = &self.mme {
+            _ = writeln!(out, "  {}", mme.display());
+        }
+        for c in &self.channels {
+            _ = writeln!(
+                out,
+                "  {:<20} {:>7} samples [{}]{}  {}",
+                c.channel,
+                c.samples,
+                c.unit,
+                c.code.as_ref().map(|k| format!(" {k}")).unwrap_or_default(),
+                c.path.display()
+            );
+            for n in &c.notes {
+                _ = writeln!(out, "    note: {n}");
+            }
+        }
+        for s in &self.skipped {
+            _ = writeln!(out, "  skipped {}: {}", s.channel, s.why);
+        }
+        for n in &self.notes {
+            _ = writeln!(out, "note: {n}");
+        }
+        out
+    }
+}
+
 fn kind_dir(kind: SignalKind) -> &'static str {
     match kind {
         SignalKind::Measured => "measured",
@@ -170,6 +210,22 @@ pub enum TimeZero {
     Fire,
     /// The pulse onset: the first crossing of 0.5 g on the CFC 60 sled acceleration.
     Onset,
+}
+
+impl TimeZero {
+    /// The names, as `sledctl export --time-zero` spells them.
+    pub const NAMES: [(&'static str, TimeZero); 2] =
+        [("fire", TimeZero::Fire), ("onset", TimeZero::Onset)];
+
+    /// One line saying where time zero is, for a command's help.
+    pub fn help(self) -> &'static str {
+        match self {
+            TimeZero::Fire => "The fire command (the record's own time axis)",
+            TimeZero::Onset => {
+                "The pulse onset (first crossing of 0.5 g on the CFC 60 sled acceleration)"
+            }
+        }
+    }
 }
 
 /// The class an ISO-MME filter-class letter stands for: `Some(None)` for
@@ -561,5 +617,38 @@ mod tests {
         assert_eq!(iso_unit("g"), Some("g"));
         assert_eq!(iso_unit("in/s"), Some("m/s"));
         assert_eq!(iso_unit("1"), None);
+        assert_eq!(TimeZero::NAMES[1], ("onset", TimeZero::Onset));
+        assert!(TimeZero::Fire.help().starts_with("The fire command"));
+    }
+
+    #[test]
+    fn the_summary_text_lists_channels_skips_and_notes() {
+        let summary = ExportSummary {
+            format: "iso-mme".into(),
+            dir: PathBuf::from("out"),
+            mme: Some(PathBuf::from("out/T/T.mme")),
+            channels: vec![ExportedChannel {
+                kind: "measured".into(),
+                channel: "sled_accel".into(),
+                unit: "g".into(),
+                recorded_unit: "g".into(),
+                samples: 3,
+                path: PathBuf::from("out/T/Channel/T.001"),
+                code: Some("11SLEDCG0000ACXP".into()),
+                cfc: Some(60.0),
+                notes: vec!["filtered".into()],
+            }],
+            skipped: vec![Skipped {
+                channel: "belt".into(),
+                why: "no ISO-MME code".into(),
+            }],
+            notes: vec!["time zero at fire".into()],
+        };
+        assert_eq!(
+            summary.text("T"),
+            "wrote 1 channels of T as iso-mme into out\n  out/T/T.mme\n  \
+             sled_accel                 3 samples [g] 11SLEDCG0000ACXP  out/T/Channel/T.001\n    \
+             note: filtered\n  skipped belt: no ISO-MME code\nnote: time zero at fire\n"
+        );
     }
 }

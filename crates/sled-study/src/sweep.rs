@@ -13,6 +13,7 @@ use serde::Serialize;
 use sled_model::sweep::{Case, CaseResult};
 use sled_model::{DesignVariables, Harness, ModelError, Scenario, SeatLaw, SeatParams};
 use sled_pulse::{Catalog, Pulse};
+use sled_report::plot::{LineChart, Series};
 
 use crate::error::{Context, Result, StudyError};
 use crate::input::{self, CodeValue, ShapePulse, ZERO_DAMPING};
@@ -33,6 +34,17 @@ pub enum XAxis {
     Quo,
     /// The varied Table II code.
     Vary,
+}
+
+impl XAxis {
+    /// The names, as `sledctl sweep --x` spells them.
+    pub const NAMES: [(&'static str, XAxis); 5] = [
+        ("load-limiter", XAxis::LoadLimiter),
+        ("rise-time", XAxis::RiseTime),
+        ("slack", XAxis::Slack),
+        ("quo", XAxis::Quo),
+        ("vary", XAxis::Vary),
+    ];
 }
 
 /// One of the report's figure groups that a sweep knows.
@@ -643,6 +655,17 @@ pub struct VariablePlot {
     pub curves: Vec<(String, Vec<(f64, f64)>)>,
 }
 
+impl VariablePlot {
+    /// The plot as a chart, one solid line per curve.
+    pub fn chart(&self) -> LineChart {
+        let mut chart = LineChart::new(&self.title, &self.x_label, &self.y_label);
+        for (label, pts) in &self.curves {
+            chart = chart.with_series(Series::solid(label.clone(), pts.clone()));
+        }
+        chart
+    }
+}
+
 /// The plots of `doc`, one per design variable that has a curve.
 pub fn plot_curves(doc: &SweepDoc, plan: &Plan) -> Vec<VariablePlot> {
     let (x, grid) = (plan.x, &plan.grid);
@@ -731,6 +754,30 @@ pub fn plot_curves(doc: &SweepDoc, plan: &Plan) -> Vec<VariablePlot> {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    #[test]
+    fn a_variable_plot_is_a_chart_of_its_curves() {
+        let p = VariablePlot {
+            name: "belt",
+            title: "belt load".into(),
+            x_label: "x (lb)".into(),
+            y_label: "y (lb)".into(),
+            curves: vec![
+                ("pulse 1".into(), vec![(1.0, 2.0), (2.0, 3.0)]),
+                ("pulse 2".into(), vec![(1.0, 4.0)]),
+            ],
+        };
+        let c = p.chart();
+        assert_eq!(
+            (c.title.as_str(), c.x_label.as_str()),
+            ("belt load", "x (lb)")
+        );
+        assert_eq!(c.y_label, "y (lb)");
+        let names: Vec<&str> = c.series.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["pulse 1", "pulse 2"]);
+        assert_eq!(c.series[0].points, [(1.0, 2.0), (2.0, 3.0)]);
+        assert_eq!(XAxis::NAMES[1], ("rise-time", XAxis::RiseTime));
+    }
 
     fn text(f: impl FnOnce(&mut SweepText)) -> SweepText {
         let mut t = SweepText::default();

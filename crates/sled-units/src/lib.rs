@@ -38,7 +38,7 @@ pub use constants::STANDARD_GRAVITY_MPS2;
 pub use dimension::Dimension;
 pub use error::UnitError;
 pub use quantity::{
-    Expected, Quantity, convert, convert_value, parse_as, parse_bit_rate_bps, parse_in,
-    parse_in_or_bare, parse_one_of,
+    Expected, Quantity, convert, convert_value, parse_as, parse_bit_rate_bps, parse_duration,
+    parse_in, parse_in_or_bare, parse_one_of, parse_rate_hz,
 };
 pub use unit::Unit;

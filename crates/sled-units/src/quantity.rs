@@ -376,6 +376,34 @@ pub fn parse_bit_rate_bps(text: &str) -> Result<f64, UnitError> {
     Ok(bps)
 }
 
+/// Reads a time span for a command-line option (`2s`, `500ms`, `250us`,
+/// `1.5s`, `1min`): a unit is required and the time must not be negative.
+pub fn parse_duration(text: &str) -> Result<std::time::Duration, UnitError> {
+    let s = parse_as(text, &Expected::dim(Dimension::TIME))?.value_si();
+    let out_of_range = |why: String| UnitError::OutOfRange {
+        text: text.trim().to_string(),
+        why,
+    };
+    if s < 0.0 {
+        return Err(out_of_range("must be a positive time".to_string()));
+    }
+    std::time::Duration::try_from_secs_f64(s).map_err(|e| out_of_range(e.to_string()))
+}
+
+/// Reads a rate in Hz (`2000Hz`, `10kHz`; a bare number is in Hz), which
+/// must not be negative.
+pub fn parse_rate_hz(text: &str) -> Result<f64, UnitError> {
+    let rate = Expected::described(Dimension::FREQUENCY, "a rate (Hz, kHz)", "Hz");
+    let hz = parse_in_or_bare(text, "Hz", &rate)?;
+    if hz < 0.0 {
+        return Err(UnitError::OutOfRange {
+            text: text.trim().to_string(),
+            why: "a rate cannot be negative".to_string(),
+        });
+    }
+    Ok(hz)
+}
+
 /// The value of `q` in `unit`. The unit must have the same dimension; `lb`
 /// in `unit` is pound-mass where `q` is a mass-like quantity only that fits.
 pub fn convert(q: Quantity, unit: &str) -> Result<f64, UnitError> {
@@ -409,6 +437,33 @@ pub fn convert_value(value: f64, from: &str, to: &str) -> Result<f64, UnitError>
 mod tests {
     use super::*;
     use crate::constants::*;
+
+    #[test]
+    fn durations_need_a_unit_and_a_sign() {
+        use std::time::Duration;
+        assert_eq!(parse_duration("500ms").unwrap(), Duration::from_millis(500));
+        assert_eq!(parse_duration("2s").unwrap(), Duration::from_secs(2));
+        assert_eq!(parse_duration("250us").unwrap(), Duration::from_micros(250));
+        assert_eq!(parse_duration("1min").unwrap(), Duration::from_secs(60));
+        let e = parse_duration("5").unwrap_err().to_string();
+        assert!(e.contains("expected a time") && e.contains("`5 s`"), "{e}");
+        let e = parse_duration(" -1s ").unwrap_err().to_string();
+        assert_eq!(e, "`-1s`: must be a positive time");
+        let e = parse_duration("5 kg").unwrap_err().to_string();
+        assert!(e.contains("expected a time") && e.contains("a mass"), "{e}");
+        assert!(parse_duration("1e300 s").is_err());
+    }
+
+    #[test]
+    fn rates_are_in_hz_and_not_negative() {
+        assert_eq!(parse_rate_hz("10kHz").unwrap(), 10e3);
+        assert_eq!(parse_rate_hz("2000Hz").unwrap(), 2000.0);
+        assert_eq!(parse_rate_hz("2000").unwrap(), 2000.0);
+        let e = parse_rate_hz("2 s").unwrap_err().to_string();
+        assert!(e.contains("expected a rate (Hz, kHz)"), "{e}");
+        let e = parse_rate_hz("-5Hz").unwrap_err().to_string();
+        assert_eq!(e, "`-5Hz`: a rate cannot be negative");
+    }
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0)

@@ -7,16 +7,14 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::Subcommand;
-use serde_json::json;
 use sled_can::clock::monotonic_to_realtime_ns;
 use sled_can::{Error as BusError, Filter, OpenOptions, Transport};
-use sled_protocol::busload::{BusTiming, Rates};
+use sled_protocol::busload::{BusTiming, Rates, parse_message_rate};
 use sled_protocol::candump::{format_line_ns, parse_frame, parse_line};
-use sled_protocol::describe::{Budget, signals_text};
+use sled_protocol::describe::{Budget, DecodedLine, signals_text};
 use sled_protocol::{Database, DecodeStats};
-use sled_units::{Dimension, Expected};
 
 use super::common::{self, Lines};
 
@@ -47,7 +45,7 @@ struct DumpArgs {
     #[arg(short = 'n', long)]
     count: Option<u64>,
     /// Stop after this long, e.g. 10s, 500ms.
-    #[arg(long, value_parser = parse_duration)]
+    #[arg(long, value_parser = sled_units::parse_duration)]
     duration: Option<Duration>,
     /// Only frames passing these filters (ID:MASK, ID~MASK inverted; hex).
     #[arg(long = "filter", value_name = "ID:MASK")]
@@ -71,7 +69,7 @@ struct SendArgs {
     #[arg(long, default_value_t = 1)]
     count: u64,
     /// Pause between rounds, e.g. 10ms.
-    #[arg(long, value_parser = parse_duration, default_value = "0ms")]
+    #[arg(long, value_parser = sled_units::parse_duration, default_value = "0ms")]
     interval: Duration,
 }
 
@@ -93,10 +91,10 @@ struct BudgetArgs {
     #[arg(long, value_name = "FILE")]
     dbc: Option<PathBuf>,
     /// Nominal bit rate, e.g. 1M, 500k (default: the DBC's SledNominalBitrate).
-    #[arg(long, value_parser = parse_bitrate)]
+    #[arg(long, value_parser = sled_units::parse_bit_rate_bps)]
     nominal: Option<f64>,
     /// CAN FD data-phase bit rate, e.g. 5M (default: the DBC's SledDataBitrate).
-    #[arg(long, value_parser = parse_bitrate)]
+    #[arg(long, value_parser = sled_units::parse_bit_rate_bps)]
     data: Option<f64>,
     /// Frames per second of a message, e.g. HOST_Setpoint=2000Hz (the control rate).
     #[arg(long = "rate", value_name = "MESSAGE=HZ")]
@@ -116,36 +114,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         CanCommand::Decode(a) => decode(a),
         CanCommand::Budget(a) => budget(a),
     }
-}
-
-/// `2s`, `500ms`, `250us`, `1.5s`, `1min` (read by `sled-units`; a unit is
-/// required).
-fn parse_duration(text: &str) -> Result<Duration, String> {
-    let q =
-        sled_units::parse_as(text, &Expected::dim(Dimension::TIME)).map_err(|e| e.to_string())?;
-    let s = q.value_si();
-    if s < 0.0 {
-        return Err(format!("`{}`: must be a positive time", text.trim()));
-    }
-    Duration::try_from_secs_f64(s).map_err(|e| format!("`{}`: {e}", text.trim()))
-}
-
-/// `1M`, `500k`, `500kbit/s`, `5000000` (bit/s; `sled_units::parse_bit_rate_bps`).
-fn parse_bitrate(text: &str) -> Result<f64, String> {
-    sled_units::parse_bit_rate_bps(text).map_err(|e| e.to_string())
-}
-
-/// `NAME=2000Hz` / `NAME=10kHz` / `NAME=2000` (a plain number is in Hz).
-fn parse_rate(text: &str) -> anyhow::Result<(String, f64)> {
-    let (name, v) = text
-        .split_once('=')
-        .with_context(|| format!("{text:?}: expected MESSAGE=RATE, e.g. HOST_Setpoint=2kHz"))?;
-    let rate = Expected::described(Dimension::FREQUENCY, "a rate (Hz, kHz)", "Hz");
-    let hz = sled_units::parse_in_or_bare(v, "Hz", &rate).with_context(|| format!("{text:?}"))?;
-    if hz < 0.0 {
-        bail!("{text:?}: a rate cannot be negative");
-    }
-    Ok((name.to_string(), hz))
 }
 
 fn load_dbc(path: &Option<PathBuf>) -> anyhow::Result<Database> {
@@ -288,41 +256,15 @@ fn decode(a: DecodeArgs) -> anyhow::Result<ExitCode> {
                 continue;
             }
         };
-        let t = format!("{}.{:06}", entry.secs, entry.micros);
-        let open = match db.decode(&entry.frame) {
-            Ok(d) => {
-                stats.decoded += 1;
-                if a.json {
-                    let mut sig = serde_json::Map::new();
-                    for s in &d.signals {
-                        let mut o = serde_json::Map::new();
-                        o.insert("value".into(), json!(s.value));
-                        if let Some(l) = s.label {
-                            o.insert("label".into(), json!(l));
-                        }
-                        if !s.signal.unit.is_empty() {
-                            o.insert("unit".into(), json!(s.signal.unit));
-                        }
-                        sig.insert(s.signal.name.clone(), serde_json::Value::Object(o));
-                    }
-                    let v = json!({"t": t, "bus": entry.iface, "id": entry.frame.id().raw(),
-                        "message": d.message.name, "signals": sig});
-                    out.line(&v.to_string())?
-                } else {
-                    let (_, text) = signals_text(&db, &entry.frame);
-                    out.line(&format!("({t}) {} {}: {text}", entry.iface, d.message.name))?
-                }
-            }
-            Err(e) => {
-                stats.count(&e);
-                if a.json {
-                    let v = json!({"t": t, "bus": entry.iface, "id": entry.frame.id().raw(),
-                        "frame": entry.frame.to_string(), "error": e.to_string()});
-                    out.line(&v.to_string())?
-                } else {
-                    out.line(&format!("({t}) {} {}: {e}", entry.iface, entry.frame))?
-                }
-            }
+        let line = DecodedLine::of(&db, &entry);
+        match &line.error {
+            None => stats.decoded += 1,
+            Some(e) => stats.count(e),
+        }
+        let open = if a.json {
+            out.line(&serde_json::to_string(&line.doc)?)?
+        } else {
+            out.line(&line.text)?
         };
         if !open {
             break; // the reader went away (`| head`)
@@ -348,82 +290,18 @@ fn budget(a: BudgetArgs) -> anyhow::Result<ExitCode> {
     }
     let mut rates = Rates::default();
     for r in &a.rates {
-        let (name, hz) = parse_rate(r)?;
-        if db.message_by_name(&name).is_none() {
-            bail!("--rate {r}: no message {name} in the DBC");
-        }
-        rates.frames_per_s.insert(name, hz);
+        let (name, hz) = parse_message_rate(r)?;
+        (rates.set_frame_rate(&db, &name, hz)).with_context(|| format!("--rate {r}"))?;
     }
     for r in &a.sample_rates {
-        let (name, hz) = parse_rate(r)?;
-        match db.message_by_name(&name) {
-            Some(m) if m.sample_shape().is_some() => {}
-            Some(_) => bail!("--sample-rate {r}: {name} is not a sample-block message"),
-            None => bail!("--sample-rate {r}: no message {name} in the DBC"),
-        }
-        rates.sample_rate_hz.insert(name, hz);
+        let (name, hz) = parse_message_rate(r)?;
+        (rates.set_sample_rate(&db, &name, hz)).with_context(|| format!("--sample-rate {r}"))?;
     }
     let budget = Budget::of(&db, timing, &rates);
     if a.json {
-        let phases: Vec<_> = budget
-            .reports
-            .iter()
-            .map(|r| {
-                json!({
-                    "phase": r.phase.name(),
-                    "load_pct": r.total * 100.0,
-                    "messages": r.rows.iter().map(|m| json!({
-                        "message": m.message, "frames_per_s": m.frames_per_s,
-                        "frame_time_us": m.frame_time_us, "load_pct": m.load * 100.0,
-                    })).collect::<Vec<_>>(),
-                })
-            })
-            .collect();
-        let v = json!({"nominal_bps": timing.nominal_bps, "data_bps": timing.data_bps,
-            "stuffing": "worst case", "phases": phases});
-        common::print(&(serde_json::to_string_pretty(&v)? + "\n"))?;
+        common::print(&(serde_json::to_string_pretty(&budget.doc())? + "\n"))?;
         return Ok(ExitCode::SUCCESS);
     }
     common::print(&budget.text())?;
     Ok(ExitCode::SUCCESS)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn durations_and_rates_need_units() {
-        assert_eq!(parse_duration("500ms").unwrap(), Duration::from_millis(500));
-        assert_eq!(parse_duration("2s").unwrap(), Duration::from_secs(2));
-        assert_eq!(parse_duration("250us").unwrap(), Duration::from_micros(250));
-        assert!(parse_duration("5").is_err());
-        assert!(parse_duration("-1s").is_err());
-        assert_eq!(parse_bitrate("500k").unwrap(), 500e3);
-        assert_eq!(parse_bitrate("5M").unwrap(), 5e6);
-        assert!(parse_bitrate("fast").is_err());
-        assert_eq!(parse_rate("DAQ_SEAT_Samples=10kHz").unwrap().1, 10e3);
-        assert_eq!(parse_rate("HOST_Setpoint=2000Hz").unwrap().1, 2000.0);
-        assert!(parse_rate("HOST_Setpoint").is_err());
-        assert_eq!(parse_rate("HOST_Setpoint=2000").unwrap().1, 2000.0);
-        assert_eq!(parse_duration("1min").unwrap(), Duration::from_secs(60));
-        assert_eq!(parse_bitrate("5000000").unwrap(), 5e6);
-        assert_eq!(parse_bitrate("500kbit/s").unwrap(), 500e3);
-    }
-
-    #[test]
-    fn bad_quantities_say_what_is_wrong() {
-        let e = parse_duration("5").unwrap_err();
-        assert!(e.contains("expected a time") && e.contains("`5 s`"), "{e}");
-        let e = parse_duration("-1s").unwrap_err();
-        assert!(e.contains("positive time"), "{e}");
-        let e = parse_duration("5 kg").unwrap_err();
-        assert!(e.contains("expected a time") && e.contains("a mass"), "{e}");
-        let e = parse_bitrate("0").unwrap_err();
-        assert!(e.contains("above 0"), "{e}");
-        let e = format!("{:#}", parse_rate("HOST_Setpoint=2 s").unwrap_err());
-        assert!(e.contains("expected a rate (Hz, kHz)"), "{e}");
-        let e = format!("{:#}", parse_rate("HOST_Setpoint=-5Hz").unwrap_err());
-        assert!(e.contains("cannot be negative"), "{e}");
-    }
 }

@@ -77,6 +77,23 @@ impl Lines {
     }
 }
 
+/// A clap parser for the names of a library enum (its `NAMES`, the one
+/// list of them), each with its help where `help` gives one: `--help` lists
+/// them as a `clap::ValueEnum` would.
+pub fn named<T: Copy + Send + Sync + 'static>(
+    names: &'static [(&'static str, T)],
+    help: fn(T) -> Option<&'static str>,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    let values = names.iter().map(move |&(name, v)| match help(v) {
+        Some(h) => PossibleValue::new(name).help(h),
+        None => PossibleValue::new(name),
+    });
+    PossibleValuesParser::new(values).try_map(move |s: String| {
+        (names.iter().find(|(n, _)| *n == s).map(|&(_, v)| v)).ok_or("not one of the names")
+    })
+}
+
 /// A rig file, or the name of a shipped rig (`mock`, `lab-can0`) when no
 /// such file exists.
 pub fn rig(arg: &Path) -> Result<RigConfig> {

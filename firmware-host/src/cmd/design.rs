@@ -13,11 +13,11 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use serde::Serialize;
 use sled_design::floor;
-use sled_design::head_impact::{HeadShape, RiseShape, ToleranceLine, curves};
-use sled_design::load_limiter::{LoadLimiterInput, TABLE_IV};
+use sled_design::head_impact::curves::DesignCurve;
+use sled_design::head_impact::{HeadShape, RiseShape, ToleranceLine};
 use sled_design::tools::{
-    self, Curve, FoamChoice, HeadImpactSetup, Impact, Limit, LoadLimiterReport, SetupRequest,
-    ToleranceChoice,
+    self, Curve, FoamChoice, HeadImpactSetup, Impact, Limit, LoadLimiterGiven, LoadLimiterReport,
+    SetupRequest, ToleranceChoice, Warpage, parse_semi_axes_in, warp_of,
 };
 use sled_report::design_plot;
 use sled_report::plot::LineChart;
@@ -133,37 +133,6 @@ enum FloorMode {
     },
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum Rise {
-    Linear,
-    Parabolic,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum Tolerance {
-    /// The report's lower line, through its stated 62 G at 13.6 ms.
-    ReportLower,
-    /// The Wayne State curve itself (Gadd's SI = 1000 representation).
-    WayneState,
-    /// Half the curve (curve read as the peak of a triangular pulse).
-    TriangleHalf,
-    /// The triangle with the same Gadd severity index as the constant pulse.
-    TriangleEqualSeverity,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum DesignCurve {
-    /// Figures 157/158: strain-limit and tolerance-limit velocity against
-    /// thickness for this foam and k.
-    Fig157,
-    /// Figure 159: optimum thickness and limiting velocity of Table VII
-    /// foams 1–5 for k = 1.0, 1.5, 2.0.
-    Fig159,
-    /// Figure 167: the dynamic yield stress that makes each thickness
-    /// optimum, for k = 1.0, 1.5, 2.0 (foam shape of --foam).
-    Fig167,
-}
-
 /// A head striking a foam cushion (Chapter 4).
 #[derive(Debug, clap::Args)]
 struct HeadImpactArgs {
@@ -186,8 +155,8 @@ struct HeadImpactArgs {
     #[arg(long, default_value_t = 0.80)]
     strain_b: f64,
     /// Shape of the rise from (c, S_y) to (b, S_b).
-    #[arg(long, value_enum, default_value_t = Rise::Linear)]
-    rise: Rise,
+    #[arg(long, value_parser = common::named(&RiseShape::NAMES, |_| None), default_value = "linear")]
+    rise: RiseShape,
     /// Original cushion thickness (e.g. 6in); not needed for fig159/fig167.
     #[arg(long, value_parser = length_in, allow_hyphen_values = true)]
     thickness: Option<f64>,
@@ -199,7 +168,7 @@ struct HeadImpactArgs {
     head_weight: f64,
     /// Head contact ellipsoid semi-axes: half-breadth,half-height,depth
     /// (e.g. 3in,4.5in,4.5in — the default).
-    #[arg(long, value_parser = semi_axes_in, conflicts_with = "head_radius")]
+    #[arg(long, value_parser = parse_semi_axes_in, conflicts_with = "head_radius")]
     head_semi_axes: Option<HeadShape>,
     /// A spherical head of this radius instead of the ellipsoid.
     #[arg(long, value_parser = length_in, allow_hyphen_values = true)]
@@ -212,11 +181,12 @@ struct HeadImpactArgs {
     #[arg(long, conflicts_with = "design_curve")]
     limit: bool,
     /// Compute one of the report's design curves.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = common::named(&DesignCurve::NAMES, |c| Some(c.help())))]
     design_curve: Option<DesignCurve>,
     /// Tolerance line the pulse is judged against.
-    #[arg(long, value_enum, default_value_t = Tolerance::ReportLower, conflicts_with = "tolerance_factor")]
-    tolerance: Tolerance,
+    #[arg(long, value_parser = common::named(&ToleranceLine::NAMES, |t| Some(t.help())),
+        default_value = "report-lower", conflicts_with = "tolerance_factor")]
+    tolerance: ToleranceLine,
     /// Custom tolerance line: this multiple of the Wayne State curve.
     #[arg(long)]
     tolerance_factor: Option<f64>,
@@ -244,23 +214,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 }
 
 fn load_limiter_cmd(a: LoadLimiterArgs) -> anyhow::Result<ExitCode> {
-    let base = a.case.map(|c| TABLE_IV[usize::from(c) - 1]);
-    let pick = |flag: &str, given: Option<f64>, from_case: Option<f64>| -> anyhow::Result<f64> {
-        given
-            .or(from_case)
-            .with_context(|| format!("--{flag} is required (or start from --case 1|2)"))
-    };
-    let input = LoadLimiterInput {
-        n: pick("n", a.n, base.map(|b| b.input.n))?,
-        mu: pick("mu", a.mu, base.map(|b| b.input.mu))?,
-        d_in: pick("d", a.d, base.map(|b| b.input.d_in))?,
-        c_in: pick("c", a.c, base.map(|b| b.input.c_in))?,
-        t_in: pick("t", a.t, base.map(|b| b.input.t_in))?,
-        r_in: pick("r", a.r, base.map(|b| b.input.r_in))?,
-        e_psi: pick("E", a.e, base.map(|b| b.input.e_psi))?,
-        syp_psi: pick("Syp", a.syp, base.map(|b| b.input.syp_psi))?,
-        b_in: pick("b", a.b, base.map(|b| b.input.b_in))?,
-    };
+    let (input, base) = LoadLimiterGiven {
+        case: a.case,
+        n: a.n,
+        mu: a.mu,
+        d_in: a.d,
+        c_in: a.c,
+        t_in: a.t,
+        r_in: a.r,
+        e_psi: a.e,
+        syp_psi: a.syp,
+        b_in: a.b,
+    }
+    .resolve()?;
     let report = LoadLimiterReport::compute(input, base)?;
     finish(&report, a.json, LoadLimiterReport::text)
 }
@@ -278,14 +244,12 @@ fn floor_cmd(a: FloorArgs) -> anyhow::Result<ExitCode> {
             d,
             json,
         } => {
-            let beta = match (beta, corner) {
-                (Some(b), _) => b,
-                (None, Some(c)) => {
-                    floor::warpage_angle_rad(c, d).context("floor warpage angle (Eq. 74)")?
-                }
+            let warpage = match (beta, corner) {
+                (Some(b), _) => Warpage::AngleRad(b),
+                (None, Some(c)) => Warpage::CornerIn(c),
                 (None, None) => bail!("give --beta or --corner"),
             };
-            let w = floor::warp(k, beta, d).context("floor warping (Eqs. 73-77)")?;
+            let w = warp_of(k, warpage, d)?;
             finish(&w, json, tools::warp_text)
         }
     }
@@ -304,10 +268,7 @@ fn head_impact_cmd(a: HeadImpactArgs) -> anyhow::Result<ExitCode> {
     };
     let setup = HeadImpactSetup::new(&SetupRequest {
         foam,
-        rise: match a.rise {
-            Rise::Linear => RiseShape::Linear,
-            Rise::Parabolic => RiseShape::Parabolic,
-        },
+        rise: a.rise,
         thickness_in: a.thickness,
         k: a.k,
         head_weight_lb: a.head_weight,
@@ -315,26 +276,14 @@ fn head_impact_cmd(a: HeadImpactArgs) -> anyhow::Result<ExitCode> {
         head_radius_in: a.head_radius,
         tolerance: match a.tolerance_factor {
             Some(f) => ToleranceChoice::Factor(f),
-            None => ToleranceChoice::Line(match a.tolerance {
-                Tolerance::ReportLower => ToleranceLine::ReportLower,
-                Tolerance::WayneState => ToleranceLine::WayneState,
-                Tolerance::TriangleHalf => ToleranceLine::TriangleHalf,
-                Tolerance::TriangleEqualSeverity => ToleranceLine::TriangleEqualSeverity,
-            }),
+            None => ToleranceChoice::Line(a.tolerance),
         },
         strain_limit: a.strain_limit,
         step_s: a.step,
     })?;
     let plot = a.plot.as_deref();
     if let Some(curve) = a.design_curve {
-        let curve = Curve::compute(
-            &setup,
-            match curve {
-                DesignCurve::Fig157 => curves::DesignCurve::Fig157,
-                DesignCurve::Fig159 => curves::DesignCurve::Fig159,
-                DesignCurve::Fig167 => curves::DesignCurve::Fig167,
-            },
-        )?;
+        let curve = Curve::compute(&setup, curve)?;
         if let Some(path) = plot {
             save(&design_plot::curve_chart(&curve), path)?;
         }
@@ -389,42 +338,3 @@ fn finish<T: Serialize>(
 use sled_units::report_units::{
     angle_rad, length_in, rigidity_in_lb_per_rad, stress_psi, time_s, velocity_in_s, weight_lb,
 };
-
-fn semi_axes_in(text: &str) -> Result<HeadShape, String> {
-    let parts: Vec<&str> = text.split(',').collect();
-    let [a, b, c] = parts.as_slice() else {
-        return Err(format!(
-            "\"{text}\": give three lengths half-breadth,half-height,depth (e.g. 3in,4.5in,4.5in)"
-        ));
-    };
-    let length = |t: &str| length_in(t).map_err(|e| e.to_string());
-    let shape = HeadShape {
-        half_breadth_in: length(a)?,
-        half_height_in: length(b)?,
-        depth_in: length(c)?,
-    };
-    shape.validate().map_err(|e| e.to_string())?;
-    Ok(shape)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn semi_axes_need_three_lengths() {
-        let s = semi_axes_in("3in,4.5in,114.3mm").unwrap();
-        assert_eq!((s.half_breadth_in, s.half_height_in), (3.0, 4.5));
-        assert!((s.depth_in - 4.5).abs() < 1e-12);
-        assert!(
-            semi_axes_in("3in,4in")
-                .unwrap_err()
-                .contains("give three lengths")
-        );
-        assert!(
-            semi_axes_in("3in,4in,5psi")
-                .unwrap_err()
-                .contains("expected a length")
-        );
-    }
-}

@@ -11,7 +11,7 @@ use sled_analysis::cfc::FilterOptions;
 use sled_report::Shot;
 use sled_report::export::{TimeZero, export_csv, export_iso_mme};
 
-use crate::cmd::common::{outln, print};
+use crate::cmd::common::{self, print};
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum Format {
@@ -19,14 +19,6 @@ pub enum Format {
     Csv,
     /// An ISO/TS 13499 (ISO-MME) folder: `.mme`, `.chn` and one file per channel.
     IsoMme,
-}
-
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum ZeroArg {
-    /// The fire command (the record's own time axis).
-    Fire,
-    /// The pulse onset (first crossing of 0.5 g on the CFC 60 sled acceleration).
-    Onset,
 }
 
 #[derive(Debug, clap::Args)]
@@ -39,8 +31,8 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// ISO-MME only: where time zero is.
-    #[arg(long, value_enum, default_value_t = ZeroArg::Fire)]
-    pub time_zero: ZeroArg,
+    #[arg(long, value_parser = common::named(&TimeZero::NAMES, |z| Some(z.help())), default_value = "fire")]
+    pub time_zero: TimeZero,
     /// Print one JSON object describing what was written.
     #[arg(long)]
     pub json: bool,
@@ -50,53 +42,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let shot = Shot::open(&args.log).with_context(|| format!("reading {}", args.log.display()))?;
     let summary = match args.format {
         Format::Csv => export_csv(&shot, &args.out),
-        Format::IsoMme => export_iso_mme(
-            &shot,
-            &args.out,
-            &FilterOptions::default(),
-            match args.time_zero {
-                ZeroArg::Fire => TimeZero::Fire,
-                ZeroArg::Onset => TimeZero::Onset,
-            },
-        ),
+        Format::IsoMme => {
+            export_iso_mme(&shot, &args.out, &FilterOptions::default(), args.time_zero)
+        }
     }
     .with_context(|| format!("exporting {}", args.log.display()))?;
     if args.json {
         print(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
         return Ok(ExitCode::SUCCESS);
     }
-    let mut out = String::new();
-    outln!(
-        out,
-        "wrote {} channels of {} as {} into {}",
-        summary.channels.len(),
-        shot.spec.test_id,
-        summary.format,
-        summary.dir.display()
-    );
-    if let Some(mme) = &summary.mme {
-        outln!(out, "  {}", mme.display());
-    }
-    for c in &summary.channels {
-        outln!(
-            out,
-            "  {:<20} {:>7} samples [{}]{}  {}",
-            c.channel,
-            c.samples,
-            c.unit,
-            c.code.as_ref().map(|k| format!(" {k}")).unwrap_or_default(),
-            c.path.display()
-        );
-        for n in &c.notes {
-            outln!(out, "    note: {n}");
-        }
-    }
-    for s in &summary.skipped {
-        outln!(out, "  skipped {}: {}", s.channel, s.why);
-    }
-    for n in &summary.notes {
-        outln!(out, "note: {n}");
-    }
-    print(&out)?;
+    print(&summary.text(&shot.spec.test_id))?;
     Ok(ExitCode::SUCCESS)
 }

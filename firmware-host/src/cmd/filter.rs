@@ -23,10 +23,12 @@ use std::process::ExitCode;
 use anyhow::{Context, anyhow, bail};
 use serde::Serialize;
 use sled_analysis::cfc::{
-    Cfc, Convention, EndTreatment, Extension, FilterOptions, Filtered, PadLength, StartUp,
-    filter_cfc,
+    Cfc, Convention, EndTreatment, Extension, FilterOptions, FilterSummary, Filtered, PadLength,
+    StartUp, filter_cfc,
 };
 use sled_analysis::channel_csv;
+
+use super::common;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -43,8 +45,8 @@ pub struct Args {
     out: Option<PathBuf>,
 
     /// How each end of the record is extended before filtering.
-    #[arg(long, value_enum, default_value_t = PaddingArg::Odd)]
-    padding: PaddingArg,
+    #[arg(long, value_parser = common::named(&Extension::NAMES, |e| Some(e.help())), default_value = "odd")]
+    padding: Extension,
 
     /// How far each end is extended: a duration (`10 ms`, `0.02 s`) or a
     /// number of samples (`100 samples`).
@@ -52,12 +54,12 @@ pub struct Args {
     pad_length: String,
 
     /// How each pass of the recursion is started.
-    #[arg(long, value_enum, default_value_t = StartArg::Steady)]
-    start: StartArg,
+    #[arg(long, value_parser = common::named(&StartUp::NAMES, |s| Some(s.help())), default_value = "steady")]
+    start: StartUp,
 
     /// The coefficient convention: J211-1's 2.0775·CFC or ISO 6487's 1.25·5/3·CFC.
-    #[arg(long, value_enum, default_value_t = ConventionArg::J211)]
-    convention: ConventionArg,
+    #[arg(long, value_parser = common::named(&Convention::NAMES, |_| None), default_value = "j211")]
+    convention: Convention,
 
     /// ISO 6487's example algorithm as pyisomme implements it (ISO
     /// coefficients, odd reflection of max(10 ms, 100 samples), each pass
@@ -75,91 +77,34 @@ pub struct Args {
     json: bool,
 }
 
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum PaddingArg {
-    /// Odd (point) reflection about the end sample: keeps value and slope.
-    Odd,
-    /// Mirror reflection.
-    Even,
-    /// The end sample held.
-    Constant,
-    /// No extension.
-    None,
-}
-
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum StartArg {
-    /// In the steady state of the first sample (scipy's filtfilt).
-    Steady,
-    /// From zero state.
-    Rest,
-    /// First two outputs at the mean of the first ten inputs (ISO 6487 example).
-    MeanOfTen,
-}
-
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum ConventionArg {
-    J211,
-    Iso6487,
-}
-
 fn options(args: &Args) -> anyhow::Result<FilterOptions> {
-    let corner_tolerance = args.corner_tolerance_pct / 100.0;
-    if !(corner_tolerance.is_finite() && corner_tolerance >= 0.0) {
-        bail!(
-            "--corner-tolerance-pct {}: expected a non-negative percentage",
-            args.corner_tolerance_pct
-        );
+    let pct = args.corner_tolerance_pct;
+    if !(pct.is_finite() && pct >= 0.0) {
+        bail!("--corner-tolerance-pct {pct}: expected a non-negative percentage");
     }
-    if args.iso6487 {
-        return Ok(FilterOptions {
-            convention: Convention::Iso6487,
-            ends: EndTreatment::iso6487_annex_a(),
-            corner_tolerance,
-        });
-    }
-    let extension = match args.padding {
-        PaddingArg::Odd => Extension::Odd,
-        PaddingArg::Even => Extension::Even,
-        PaddingArg::Constant => Extension::Constant,
-        PaddingArg::None => Extension::None,
+    let ends = EndTreatment {
+        extension: args.padding,
+        length: PadLength::parse(&args.pad_length).map_err(|e| anyhow!(e))?,
+        start: args.start,
     };
-    let start = match args.start {
-        StartArg::Steady => StartUp::SteadyState,
-        StartArg::Rest => StartUp::Rest,
-        StartArg::MeanOfTen => StartUp::MeanOfFirstTen,
-    };
-    let convention = match args.convention {
-        ConventionArg::J211 => Convention::SaeJ211,
-        ConventionArg::Iso6487 => Convention::Iso6487,
-    };
-    Ok(FilterOptions {
-        convention,
-        ends: EndTreatment {
-            extension,
-            length: PadLength::parse(&args.pad_length).map_err(|e| anyhow!(e))?,
-            start,
-        },
-        corner_tolerance,
-    })
+    Ok(FilterOptions::chosen(
+        args.iso6487,
+        args.convention,
+        ends,
+        pct,
+    ))
 }
 
-/// What `--json` prints.
+/// What `--json` prints: the files, the channel's unit and the filter's
+/// summary.
 #[derive(Debug, Serialize)]
 struct Summary<'a> {
     input: &'a Path,
     output: &'a Path,
     /// The value column's unit, when its header gives one.
     unit: Option<&'a str>,
-    samples: usize,
-    sample_rate_hz: f64,
-    cfc: f64,
-    convention: Convention,
-    ends: EndTreatment,
-    pad_samples: usize,
-    design_frequency_hz: f64,
-    minus_3db_hz: f64,
-    warnings: Vec<String>,
+    #[serde(flatten)]
+    filter: FilterSummary,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -182,26 +127,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     let csv = channel.with_values(&filtered.values);
     match &args.out {
-        None => super::common::print(&csv)?,
+        None => common::print(&csv)?,
         Some(path) => {
             std::fs::write(path, csv)
                 .with_context(|| format!("cannot write {}", path.display()))?;
             if args.json {
+                let n = channel.values.len();
                 let summary = Summary {
                     input: &args.input,
                     output: path,
                     unit: channel.unit.as_deref(),
-                    samples: channel.values.len(),
-                    sample_rate_hz: rate_hz,
-                    cfc: cfc.class(),
-                    convention: options.convention,
-                    ends: options.ends,
-                    pad_samples: filtered.pad_samples,
-                    design_frequency_hz: filtered.design.design_frequency_hz(),
-                    minus_3db_hz: filtered.minus_3db_hz,
-                    warnings,
+                    filter: FilterSummary::of(n, rate_hz, cfc, &options, &filtered, warnings),
                 };
-                super::common::print(&(serde_json::to_string_pretty(&summary)? + "\n"))?;
+                common::print(&(serde_json::to_string_pretty(&summary)? + "\n"))?;
             } else {
                 eprintln!(
                     "filtered {} samples{} at {rate_hz:.6} Hz with {cfc} (-3 dB at {:.1} Hz, {} samples of padding each end) into {}",

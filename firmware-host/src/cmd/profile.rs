@@ -7,11 +7,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use serde::Serialize;
-use sled_pulse::{AcceptanceReport, Profile, profile};
+use sled_pulse::profile;
+use sled_pulse::text::{ProfileDoc, profile_text};
 use sled_units::{Dimension, Expected, parse_as};
 
-use super::common::{self, outln};
+use super::common;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -36,17 +36,6 @@ pub struct Args {
     csv: Option<PathBuf>,
 }
 
-#[derive(Debug, Serialize)]
-struct Output<'a> {
-    pulse: &'a str,
-    rig: &'a str,
-    moving_mass_kg: f64,
-    #[serde(flatten)]
-    profile: &'a Profile,
-    /// The command judged by the pulse's acceptance rule, if it has one.
-    command_acceptance: Option<AcceptanceReport>,
-}
-
 pub fn run(args: Args) -> Result<ExitCode> {
     let catalog = common::catalog(args.pulses.as_deref())?;
     let rig = common::rig(&args.rig)?;
@@ -68,7 +57,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         common::write_out(path, &p.trajectory.to_csv())?;
     }
     if args.json {
-        let out = Output {
+        let out = ProfileDoc {
             pulse: &pulse.id,
             rig: &rig.name,
             moving_mass_kg: limits.moving_mass_kg,
@@ -77,7 +66,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         };
         common::print(&(serde_json::to_string_pretty(&out)? + "\n"))?;
     } else if args.csv.as_deref() != Some(std::path::Path::new("-")) {
-        common::print(&print_text(&pulse.id, &rig.name, &p, acceptance.as_ref()))?;
+        common::print(&profile_text(&pulse.id, &rig.name, &p, acceptance.as_ref()))?;
     }
     if !p.feasible {
         eprintln!(
@@ -92,81 +81,4 @@ pub fn run(args: Args) -> Result<ExitCode> {
     } else {
         ExitCode::FAILURE
     })
-}
-
-fn print_text(
-    pulse: &str,
-    rig: &str,
-    p: &Profile,
-    acceptance: Option<&AcceptanceReport>,
-) -> String {
-    let mut out = String::new();
-    let verdict = if p.feasible {
-        "can be flown"
-    } else {
-        "CANNOT be flown"
-    };
-    outln!(out, "{pulse} on rig `{rig}`: {verdict}");
-    for l in &p.limits {
-        let mark = if l.ok { "ok  " } else { "FAIL" };
-        outln!(out, "  {mark} {:15} {}", l.name, l.message);
-    }
-    let d = &p.distortion;
-    outln!(out, "command versus target:");
-    outln!(
-        out,
-        "  peak {:.2} g vs {:.2} g ({:+.2} %), ΔV {:.3} m/s vs {:.3} m/s ({:+.3} %)",
-        d.command_peak_g,
-        d.target_peak_g,
-        d.peak_change_pct,
-        d.command_delta_v_mps,
-        d.target_delta_v_mps,
-        d.delta_v_change_pct
-    );
-    outln!(
-        out,
-        "  rise {:.4} s vs {:.4} s, largest error {:.2} g (rms {:.3} g), command leads by {:.4} s",
-        d.command_rise_time_s,
-        d.target_rise_time_s,
-        d.max_abs_error_g,
-        d.rms_error_g,
-        d.lead_s
-    );
-    outln!(
-        out,
-        "  smoothing: {:.4} s for the actuator bandwidth, {:.4} s for the jerk limit",
-        d.bandwidth_kernel_s,
-        d.jerk_kernel_s
-    );
-    let ph = &p.phases;
-    outln!(
-        out,
-        "phases: hold to {:.3} s, pulse to {:.3} s, brake {:.3}-{:.3} s, at rest to {:.3} s",
-        ph.hold_end_s,
-        ph.pulse_end_s,
-        ph.brake_start_s,
-        ph.brake_end_s,
-        ph.end_s
-    );
-    if let Some(a) = acceptance {
-        let verdict = if a.passed { "meets" } else { "does NOT meet" };
-        outln!(out, "the command {verdict} {}:", a.rule_id);
-        for c in &a.checks {
-            let mark = if c.ok { "ok  " } else { "FAIL" };
-            outln!(
-                out,
-                "  {mark} {:10} {} (required {})",
-                c.name,
-                c.measured,
-                c.required
-            );
-        }
-        if !a.passed {
-            outln!(
-                out,
-                "  (a target at the rule's minimums loses a little peak to the actuator's smoothing: fly a target above them)"
-            );
-        }
-    }
-    out
 }

@@ -19,7 +19,6 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sled_model::RunOptions;
 use sled_model::sweep::{Case, Progress};
-use sled_report::plot::{LineChart, Series};
 use sled_study::input::{CodeValue, ShapePulse};
 use sled_study::run::{Ran, baseline};
 use sled_study::sweep::{SweepDoc, SweepRequest, SweepText, XAxis, plan, plot_curves};
@@ -69,8 +68,8 @@ pub struct Args {
     harness_slack: Option<f64>,
     /// The x axis of the plots (default: the first of vary, load-limiter,
     /// slack, quo, rise-time with more than one value).
-    #[arg(long, value_enum)]
-    x: Option<XArg>,
+    #[arg(long, value_parser = common::named(&XAxis::NAMES, |_| None))]
+    x: Option<XAxis>,
     /// Write sweep.csv, sweep.json and one plot per design variable here.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -102,28 +101,6 @@ pub struct Args {
     pulse_dir: Option<PathBuf>,
 }
 
-/// What the plots put on their x axis, as typed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum XArg {
-    LoadLimiter,
-    RiseTime,
-    Slack,
-    Quo,
-    Vary,
-}
-
-impl XArg {
-    fn axis(self) -> XAxis {
-        match self {
-            XArg::LoadLimiter => XAxis::LoadLimiter,
-            XArg::RiseTime => XAxis::RiseTime,
-            XArg::Slack => XAxis::Slack,
-            XArg::Quo => XAxis::Quo,
-            XArg::Vary => XAxis::Vary,
-        }
-    }
-}
-
 impl Args {
     fn text(&self) -> SweepText {
         SweepText {
@@ -139,7 +116,7 @@ impl Args {
             harness: self.harness,
             harness_slack_in: self.harness_slack,
             seat_law: self.law.law(),
-            x: self.x.map(XArg::axis),
+            x: self.x,
         }
     }
 }
@@ -211,14 +188,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         common::write_out(&dir.join("sweep.csv"), &doc.csv())?;
         common::write_out(&dir.join("sweep.json"), &json)?;
         for p in plot_curves(&doc, &plan) {
-            let mut chart = LineChart::new(p.title, p.x_label, p.y_label);
-            for (label, pts) in p.curves {
-                chart = chart.with_series(Series::solid(label, pts));
-            }
             let path = dir.join(format!("{}.{}", p.name, args.format.ext()));
-            chart
-                .save(&path)
-                .with_context(|| format!("plot {}", path.display()))?;
+            (p.chart().save(&path)).with_context(|| format!("plot {}", path.display()))?;
         }
     }
     if args.json {

@@ -37,6 +37,30 @@ pub enum DesignCurve {
     Fig167,
 }
 
+impl DesignCurve {
+    /// The names, as `sledctl design head-impact --design-curve` spells them.
+    pub const NAMES: [(&'static str, DesignCurve); 3] = [
+        ("fig157", DesignCurve::Fig157),
+        ("fig159", DesignCurve::Fig159),
+        ("fig167", DesignCurve::Fig167),
+    ];
+
+    /// What the curve shows, for a command's help.
+    pub fn help(self) -> &'static str {
+        match self {
+            DesignCurve::Fig157 => {
+                "Figures 157/158: strain-limit and tolerance-limit velocity against thickness for this foam and k"
+            }
+            DesignCurve::Fig159 => {
+                "Figure 159: optimum thickness and limiting velocity of Table VII foams 1–5 for k = 1.0, 1.5, 2.0"
+            }
+            DesignCurve::Fig167 => {
+                "Figure 167: the dynamic yield stress that makes each thickness optimum, for k = 1.0, 1.5, 2.0 (foam shape of --foam)"
+            }
+        }
+    }
+}
+
 /// One point of a design curve.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CurvePoint {
@@ -188,6 +212,13 @@ pub fn design_curve(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn design_curves_are_named_and_described() {
+        assert_eq!(DesignCurve::NAMES[1], ("fig159", DesignCurve::Fig159));
+        assert!(DesignCurve::Fig167.help().starts_with("Figure 167:"));
+        assert!(DesignCurve::Fig157.help().starts_with("Figures 157/158:"));
+    }
 
     fn setup() -> (FoamCurve, Head, ImpactSettings) {
         let foam = FoamCurve::table_vii(3).unwrap_or_else(|e| panic!("{e}"));

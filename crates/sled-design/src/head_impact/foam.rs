@@ -36,6 +36,14 @@ pub enum RiseShape {
     Parabolic,
 }
 
+impl RiseShape {
+    /// The names, as `sledctl design head-impact --rise` spells them.
+    pub const NAMES: [(&'static str, RiseShape); 2] = [
+        ("linear", RiseShape::Linear),
+        ("parabolic", RiseShape::Parabolic),
+    ];
+}
+
 /// A dynamic stress–strain curve of the Figure 160 family.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FoamCurve {
@@ -254,6 +262,12 @@ impl FoamCurve {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rise_shapes_are_named() {
+        assert_eq!(RiseShape::NAMES[0], ("linear", RiseShape::Linear));
+        assert_eq!(RiseShape::NAMES[1], ("parabolic", RiseShape::Parabolic));
+    }
     use proptest::prelude::*;
 
     #[test]

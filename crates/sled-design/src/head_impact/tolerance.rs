@@ -64,6 +64,37 @@ pub enum ToleranceLine {
     TriangleEqualSeverity,
 }
 
+impl ToleranceLine {
+    /// The names, as `sledctl design head-impact --tolerance` spells them.
+    pub const NAMES: [(&'static str, ToleranceLine); 4] = [
+        ("report-lower", ToleranceLine::ReportLower),
+        ("wayne-state", ToleranceLine::WayneState),
+        ("triangle-half", ToleranceLine::TriangleHalf),
+        (
+            "triangle-equal-severity",
+            ToleranceLine::TriangleEqualSeverity,
+        ),
+    ];
+
+    /// One line saying what the line is, for a command's help.
+    pub fn help(self) -> &'static str {
+        match self {
+            ToleranceLine::ReportLower => {
+                "The report's lower line, through its stated 62 G at 13.6 ms"
+            }
+            ToleranceLine::WayneState => {
+                "The Wayne State curve itself (Gadd's SI = 1000 representation)"
+            }
+            ToleranceLine::TriangleHalf => {
+                "Half the curve (curve read as the peak of a triangular pulse)"
+            }
+            ToleranceLine::TriangleEqualSeverity => {
+                "The triangle with the same Gadd severity index as the constant pulse"
+            }
+        }
+    }
+}
+
 /// A tolerance limit: `factor × a_WSTC(T)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ToleranceCurve {
@@ -114,6 +145,29 @@ impl ToleranceCurve {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tolerance_lines_are_named_and_described() {
+        let names: Vec<&str> = ToleranceLine::NAMES.iter().map(|(n, _)| *n).collect();
+        assert_eq!(
+            names,
+            [
+                "report-lower",
+                "wayne-state",
+                "triangle-half",
+                "triangle-equal-severity"
+            ]
+        );
+        assert_eq!(
+            ToleranceLine::NAMES[3].1,
+            ToleranceLine::TriangleEqualSeverity
+        );
+        assert!(
+            ToleranceLine::WayneState
+                .help()
+                .starts_with("The Wayne State curve")
+        );
+    }
 
     #[test]
     fn gadd_representation() {
