@@ -316,7 +316,8 @@ mod tests {
         );
         // A frame of the DBC, encoded by the codec, decodes.
         let m = db.message_by_name("HOST_Abort").unwrap();
-        let good = Frame::classic(crate::CanId::standard(m.id).unwrap(), &vec![0; m.len]).unwrap();
+        let id = u16::try_from(m.id).unwrap();
+        let good = Frame::classic(crate::CanId::standard(id).unwrap(), &vec![0; m.len]).unwrap();
         let d = DecodedLine::of(
             db,
             &crate::candump::LogLine {

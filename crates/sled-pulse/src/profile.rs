@@ -680,10 +680,11 @@ pub fn profile(shape: &Shape, limits: &RigLimits) -> Result<Profile, PulseError>
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn rig() -> RigLimits {
+    /// A rig that flies the standard pulse (also `text`'s tests).
+    pub(crate) fn rig() -> RigLimits {
         RigLimits {
             max_accel_mps2: 40.0 * G,
             max_jerk_mps3: Some(5000.0 * G),

@@ -175,18 +175,7 @@ mod tests {
     fn rig(max_accel_g: f64) -> RigLimits {
         RigLimits {
             max_accel_mps2: max_accel_g * G,
-            max_jerk_mps3: Some(5000.0 * G),
-            actuator_bandwidth_hz: Some(100.0),
-            max_velocity_mps: 25.0,
-            stroke_m: 10.0,
-            stroke_margin_m: 0.2,
-            moving_mass_kg: 650.0,
-            max_thrust_n: Some(300e3),
-            braking_decel_mps2: 8.0 * G,
-            control_rate_hz: 1000.0,
-            pre_shot_hold_s: 0.5,
-            coast_s: 0.1,
-            post_hold_s: 0.2,
+            ..crate::profile::tests::rig()
         }
     }
 
