@@ -2,7 +2,7 @@
 //! second (from the plan and the rig), the record's estimated size
 //! ([`sled_record::space::SizeModel`]), the free-space check (refused below three times the
 //! estimate, naming free and needed space), the reservation and the fallback directory the
-//! recorder is given.
+//! recorder is given, and the live view's tap ([`crate::runner::RunOptions::live`]).
 
 use std::path::{Path, PathBuf};
 
@@ -79,6 +79,7 @@ pub fn record_options(plan: &Plan, opts: &RunOptions) -> Result<RecordOptions> {
     Ok(RecordOptions {
         reserve_bytes: estimate,
         fallback_dir: fallback_dir(plan.req.rig.record.fallback_dir.as_deref()),
+        tap: opts.live.clone(),
         ..RecordOptions::default()
     })
 }

@@ -41,6 +41,6 @@ pub use types::{
     Outcome, Peak, RecordSpec, RecordSummary, Signal, SignalKind,
 };
 pub use writer::{
-    Compression, Encoding, FinishedRecord, LossReport, QueueStats, RecordOptions, Recorder, Status,
-    flatten_metadata,
+    Compression, Encoding, FinishedRecord, LossReport, QueueStats, RecordOptions, RecordTap,
+    Recorder, SharedTap, Status, TapTopic, flatten_metadata,
 };

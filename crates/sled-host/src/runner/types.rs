@@ -40,6 +40,9 @@ pub struct RunOptions {
     pub today: sled_time::Date,
     /// The operator's reason to shoot with an expired sensor calibration (recorded).
     pub calibration_override: Option<String>,
+    /// The live view's tap (`sled-live`): offered every topic and message the record
+    /// writes, on the recorder's writer thread; `None`: no live view.
+    pub live: Option<sled_record::SharedTap>,
 }
 
 impl Default for RunOptions {
@@ -62,6 +65,7 @@ impl Default for RunOptions {
             corridor: None,
             today: sled_time::today_utc(),
             calibration_override: None,
+            live: None,
         }
     }
 }

@@ -22,18 +22,21 @@
 //!
 //! The parts: `options` (how a record is written, what it reports), `sink` (where the
 //! bytes go when the disk fails), `sync` (the `fdatasync` helper thread), `thread` (the
-//! writer thread's loop) and `close` (the outcome, summary, rename or fallback).
+//! writer thread's loop), `close` (the outcome, summary, rename or fallback) and `tap`
+//! (what the writer offers a live view: every topic and message as written).
 
 mod close;
 mod options;
 mod sink;
 mod sync;
+mod tap;
 mod thread;
 
 pub use options::{
     Compression, DEFAULT_MAX_MEMORY_BYTES, Encoding, FinishedRecord, LossReport, QueueStats,
     RecordOptions, Status,
 };
+pub use tap::{RecordTap, SharedTap, TapTopic};
 
 use std::collections::{BTreeMap, HashSet};
 use std::fs::{File, OpenOptions};
@@ -363,6 +366,9 @@ impl Recorder {
             pending_finish: None,
             scratch: Vec::with_capacity(DRAIN_BATCH),
         };
+        if let Some(tap) = &state.options.tap {
+            tap.begin(&spec.test_id);
+        }
         for (id, name, schema_name, schema, body, kind) in builtins {
             let def = TopicDef {
                 name: name.to_string(),

@@ -67,6 +67,9 @@ pub struct RecordOptions {
     pub block_interval: Duration,
     /// With [`Encoding::Protobuf`]: the most rows one block holds.
     pub max_block_rows: usize,
+    /// Offered every topic and message as written (the live view, [`super::RecordTap`]);
+    /// `None`: nothing is.
+    pub tap: Option<super::SharedTap>,
 }
 
 impl Default for RecordOptions {
@@ -84,6 +87,7 @@ impl Default for RecordOptions {
             encoding: Encoding::Protobuf,
             block_interval: Duration::from_micros(500),
             max_block_rows: 1024,
+            tap: None,
         }
     }
 }

@@ -15,6 +15,7 @@ use mcap::records::MessageHeader;
 use super::LOG_TARGET;
 use super::sink::McapWriter;
 use super::sync::Syncer;
+use super::tap::TapTopic;
 use super::{
     Control, FinishedRecord, QueueStats, RecordOptions, Status, TopicBody, TopicDef, mcap_err,
 };
@@ -110,6 +111,9 @@ impl Drop for WriterState {
         // so it reads as what it is, a record cut short, and never as a complete one.
         if let Some(w) = self.mcap.take() {
             let _ = w.into_inner();
+        }
+        if let Some(tap) = &self.options.tap {
+            tap.end();
         }
     }
 }
@@ -224,6 +228,16 @@ impl WriterState {
         let mcap_id = mcap
             .add_channel(schema_id, &def.name, def.encoding, &def.metadata)
             .map_err(mcap_err(&path, "channel"))?;
+        if let Some(tap) = &self.options.tap {
+            tap.topic(&TapTopic {
+                channel_id: mcap_id,
+                topic: &def.name,
+                encoding: def.encoding,
+                schema_name: &def.schema_name,
+                schema_encoding,
+                schema: &def.schema,
+            });
+        }
         let body = match def.body {
             TopicBody::Can { binary } => WBody::Can { binary },
             TopicBody::Block { width } => WBody::Block {
@@ -535,6 +549,10 @@ impl WriterState {
         };
         mcap.write_to_known_channel(&header, data)
             .map_err(mcap_err(path, "message"))?;
+        // After the file has it: the live view sees only what the record holds.
+        if let Some(tap) = &self.options.tap {
+            tap.message(header.channel_id, t_ns, data);
+        }
         self.messages += 1;
         self.min_time = Some(self.min_time.map_or(t_ns, |m| m.min(t_ns)));
         self.max_time = Some(self.max_time.map_or(t_ns, |m| m.max(t_ns)));
