@@ -12,6 +12,10 @@
 //! as long as the run (zero acceleration: the setpoint law, the limits and
 //! the watchdog all run each tick).
 //!
+//! *live* is *loaded* with the live view on (`sled-live`): the recorder's tap
+//! feeding a Foxglove WebSocket server on loopback, and a client connected
+//! and subscribed to every channel, reading everything.
+//!
 //! ```text
 //! cargo bench -p sled-host --bench control_loop -- [SECONDS]   (default 60)
 //! ```
@@ -76,7 +80,7 @@ struct Outcome {
     rows_lost: u64,
 }
 
-fn one(rate_hz: u32, seconds: f64, loaded: bool) -> Outcome {
+fn one(rate_hz: u32, seconds: f64, loaded: bool, with_live: bool) -> Outcome {
     let n = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
@@ -93,11 +97,17 @@ fn one(rate_hz: u32, seconds: f64, loaded: bool) -> Outcome {
 
     // The recorder (loaded runs only), with the groups a shot has.
     let dir = tempfile::tempdir().unwrap();
+    let live_view = with_live.then(live_view);
     let mut rec = loaded.then(|| {
         Recorder::create(
             dir.path(),
             &RecordSpec::new("bench", rt::monotonic_ns()),
-            RecordOptions::default(),
+            RecordOptions {
+                tap: live_view
+                    .as_ref()
+                    .map(|(s, _)| s.clone() as sled_record::SharedTap),
+                ..RecordOptions::default()
+            },
         )
         .unwrap()
     });
@@ -305,6 +315,15 @@ fn one(rate_hz: u32, seconds: f64, loaded: bool) -> Outcome {
     if let Some(r) = rec.take() {
         let _ = r.finish(sled_record::Outcome::Completed);
     }
+    if let Some((server, client)) = live_view {
+        let st = server.stats();
+        drop(server);
+        let got = client.join().unwrap();
+        eprintln!(
+            "  (live view: {} messages offered, {} dropped, {got} received by the client)",
+            st.messages, st.dropped
+        );
+    }
     let _ = sled_can::vbus::Vbus::remove(bus.trim_start_matches("vbus:"));
     if let Some(a) = aborted {
         eprintln!("  (the controller aborted during the run: {a})");
@@ -336,6 +355,52 @@ fn bare_timer(rate_hz: u32, seconds: f64) -> LoopSummary {
     })
     .join()
     .unwrap()
+}
+
+/// The live view with one client subscribed to every channel as it is advertised and
+/// reading everything (it ends when the server stops); the client counts the messages.
+fn live_view() -> (
+    Arc<sled_live::LiveServer>,
+    std::thread::JoinHandle<u64>,
+) {
+    use tungstenite::client::IntoClientRequest;
+    let server = sled_live::LiveServer::start(
+        std::net::SocketAddr::from(([127, 0, 0, 1], 0)),
+        sled_live::LiveOptions::default(),
+    )
+    .unwrap();
+    let addr = server.local_addr();
+    let client = std::thread::spawn(move || {
+        let mut req = format!("ws://{addr}").into_client_request().unwrap();
+        req.headers_mut().insert(
+            "Sec-WebSocket-Protocol",
+            tungstenite::http::HeaderValue::from_static("foxglove.websocket.v1"),
+        );
+        let stream = std::net::TcpStream::connect(addr).unwrap();
+        let (mut ws, _) = tungstenite::client(req, stream).unwrap();
+        let mut n = 0u64;
+        while let Ok(m) = ws.read() {
+            match m {
+                tungstenite::Message::Text(t) => {
+                    let v: serde_json::Value = serde_json::from_str(t.as_str()).unwrap();
+                    if v["op"] == "advertise" {
+                        let subs: Vec<serde_json::Value> = v["channels"]
+                            .as_array()
+                            .unwrap()
+                            .iter()
+                            .map(|c| serde_json::json!({"id": c["id"], "channelId": c["id"]}))
+                            .collect();
+                        let msg = serde_json::json!({"op": "subscribe", "subscriptions": subs});
+                        ws.send(tungstenite::Message::text(msg.to_string())).unwrap();
+                    }
+                }
+                tungstenite::Message::Binary(_) => n += 1,
+                _ => {}
+            }
+        }
+        n
+    });
+    (server, client)
 }
 
 fn main() {
@@ -377,14 +442,18 @@ fn main() {
             t.missed,
             t.worst_overrun_streak
         );
-        for loaded in [false, true] {
-            let o = one(rate, seconds, loaded);
+        for (loaded, with_live) in [(false, false), (true, false), (true, true)] {
+            let o = one(rate, seconds, loaded, with_live);
             let t = &o.timing;
             let l = &o.latency;
             println!(
                 "{:>4}Hz {:>7} | {:>9} {:>7.1}µs {:>7.1}µs {:>7.1}µs {:>8} {:>7} {:>6} | {:>7.1}µs {:>7.1}µs {:>7.1}µs | {:>9}{}",
                 rate,
-                if loaded { "loaded" } else { "idle" },
+                match (loaded, with_live) {
+                    (_, true) => "live",
+                    (true, false) => "loaded",
+                    (false, false) => "idle",
+                },
                 t.ticks,
                 t.lateness_p50_us,
                 t.lateness_p99_us,
@@ -408,5 +477,8 @@ fn main() {
     println!("real time: {grant}");
     println!(
         "loaded = lockstep simulator + MCAP recorder (CAN, sled, setpoints, loop timing, simulation) + 2 CPU-bound threads"
+    );
+    println!(
+        "live = loaded + the live view (the recorder's tap to a Foxglove WebSocket server) with one client subscribed to every channel"
     );
 }

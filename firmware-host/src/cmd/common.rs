@@ -1,5 +1,6 @@
 //! What several subcommands share: the pulse catalog (shipped plus a lab's
-//! own directory), resolving a pulse id or file, and reading a rig.
+//! own directory), resolving a pulse id or file, reading a rig, and starting
+//! the live view (`--live`).
 
 use std::path::Path;
 
@@ -103,3 +104,15 @@ macro_rules! outln {
     }};
 }
 pub(crate) use outln;
+
+/// `--live [ADDR]`: starts the live view (`sled_live`) and says on stderr
+/// where Foxglove finds it (with port 0, the port the OS chose).
+pub fn live_view(addr: &str) -> Result<std::sync::Arc<sled_live::LiveServer>> {
+    let server =
+        sled_live::LiveServer::start(sled_live::parse_addr(addr)?, Default::default())?;
+    eprintln!(
+        "live view: {} (Foxglove: Open connection > Foxglove WebSocket; publish-only)",
+        server.url()
+    );
+    Ok(server)
+}

@@ -76,7 +76,15 @@ pub struct Args {
     #[arg(long, value_name = "0-99", default_value_t = 70,
           value_parser = clap::value_parser!(i32).range(0..=99))]
     fifo_priority: i32,
+    /// Serve the live view on ADDR (default 127.0.0.1:8765): the rig's events
+    /// on `/mock/events`. It accepts no command.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = sled_live::DEFAULT_ADDR)]
+    live: Option<String>,
 }
+
+/// The live view's topic of the rig's events (`--live`).
+const MOCK_EVENTS_TOPIC: &str = "/mock/events";
 
 fn banner(cfg: &MockConfig) -> String {
     let mut out = String::new();
@@ -234,7 +242,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     });
     common::print(&format!("  tick loop: {grant}\n"))?;
     let quiet = args.quiet;
+    let mut live = match &args.live {
+        Some(addr) => Some(sled_live::EventFeed::new(
+            common::live_view(addr)?,
+            "mock-rig",
+            MOCK_EVENTS_TOPIC,
+        )),
+        None => None,
+    };
     let mut on_event = |e: &sled_mock::RigEvent| {
+        if let Some(feed) = &mut live {
+            let t_ns = sled_live::unix_now_ns();
+            feed.publish(t_ns, sled_record::Level::Info, "mock-rig", &e.text);
+        }
         if !quiet {
             let _ = common::print(&format!("[{:10.3} s] {}\n", e.t_s, e.text));
         }

@@ -83,6 +83,12 @@ pub struct ShotOptions {
     /// (kept in the record, `sledctl log info` shows it).
     #[arg(long, value_name = "REASON")]
     pub calibration_override: Option<String>,
+    /// Serve the live view during the shot: a Foxglove WebSocket server on
+    /// ADDR (default 127.0.0.1:8765) publishing the record's topics as they
+    /// are written. It accepts no command.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = sled_live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 /// `--corridor N`: 0 (none) or 2 to 100000 samples.
@@ -162,6 +168,10 @@ pub fn run_options(
             seed: o.corridor_seed,
         }),
         calibration_override: o.calibration_override.clone(),
+        live: match &o.live {
+            Some(addr) => Some(common::live_view(addr)? as sled_record::SharedTap),
+            None => None,
+        },
         software: crate::cmd::version::software(),
         ..RunOptions::default()
     })
