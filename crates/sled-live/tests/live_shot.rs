@@ -220,6 +220,43 @@ fn a_client_receives_the_shots_channels_as_the_record_holds_them() {
         assert_eq!(&schema, data, "{topic}");
     }
 
+    // The shipped Foxglove layout (docs/foxglove-layout.json) names only the record's
+    // topics and fields.
+    let layout: Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/foxglove-layout.json"
+        ))
+        .unwrap(),
+    )
+    .unwrap();
+    let mut named = 0;
+    for (panel, cfg) in layout["configById"].as_object().unwrap() {
+        let mut paths: Vec<&str> = cfg["paths"]
+            .as_array()
+            .map(|a| a.iter().map(|p| p["value"].as_str().unwrap()).collect())
+            .unwrap_or_default();
+        paths.extend(cfg["topicPath"].as_str());
+        paths.extend(cfg["topicToRender"].as_str());
+        for p in paths {
+            let (topic, field) = match p.split_once('.') {
+                Some((t, f)) => (t, Some(f.trim_end_matches("[0]"))),
+                None => (p, None),
+            };
+            let (_, _, _, schema) = schemas
+                .get(topic)
+                .unwrap_or_else(|| panic!("{panel}: {topic} is not a topic of the record"));
+            if let Some(f) = field {
+                assert!(
+                    schema.windows(f.len()).any(|w| w == f.as_bytes()),
+                    "{panel}: {topic} has no field {f}"
+                );
+            }
+            named += 1;
+        }
+    }
+    assert!(named >= 15, "{named} paths in the layout");
+
     drop(server);
     client.join().unwrap();
 }
