@@ -359,10 +359,7 @@ fn bare_timer(rate_hz: u32, seconds: f64) -> LoopSummary {
 
 /// The live view with one client subscribed to every channel as it is advertised and
 /// reading everything (it ends when the server stops); the client counts the messages.
-fn live_view() -> (
-    Arc<sled_live::LiveServer>,
-    std::thread::JoinHandle<u64>,
-) {
+fn live_view() -> (Arc<sled_live::LiveServer>, std::thread::JoinHandle<u64>) {
     use tungstenite::client::IntoClientRequest;
     let server = sled_live::LiveServer::start(
         std::net::SocketAddr::from(([127, 0, 0, 1], 0)),
@@ -391,7 +388,8 @@ fn live_view() -> (
                             .map(|c| serde_json::json!({"id": c["id"], "channelId": c["id"]}))
                             .collect();
                         let msg = serde_json::json!({"op": "subscribe", "subscriptions": subs});
-                        ws.send(tungstenite::Message::text(msg.to_string())).unwrap();
+                        ws.send(tungstenite::Message::text(msg.to_string()))
+                            .unwrap();
                     }
                 }
                 tungstenite::Message::Binary(_) => n += 1,

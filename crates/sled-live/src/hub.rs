@@ -22,9 +22,14 @@ pub type Payload = Arc<[u8]>;
 #[derive(Debug)]
 pub enum Event {
     /// A new record begins: the earlier record's channels are unadvertised.
-    Begin { record_id: String },
+    Begin {
+        record_id: String,
+    },
     /// The record defined a topic (its MCAP channel id and the advertisement without an id).
-    Topic { record_channel: u16, channel: Channel },
+    Topic {
+        record_channel: u16,
+        channel: Channel,
+    },
     Message {
         record_channel: u16,
         log_time_ns: u64,
@@ -32,7 +37,9 @@ pub enum Event {
     },
     /// The record ended; its channels and history stay for late clients.
     End,
-    Join { client: ClientId },
+    Join {
+        client: ClientId,
+    },
     Subscribe {
         client: ClientId,
         subscriptions: Vec<(u32, u32)>,
@@ -41,7 +48,9 @@ pub enum Event {
         client: ClientId,
         subscription_ids: Vec<u32>,
     },
-    Leave { client: ClientId },
+    Leave {
+        client: ClientId,
+    },
 }
 
 /// What a client is sent.
@@ -335,14 +344,19 @@ mod tests {
         hub.handle(msg(5, 11, b"b1"));
         let joined = hub.handle(Event::Join { client: 9 });
         assert!(matches!(&joined[0].1, Out::Text(t) if t.contains("serverInfo")));
-        assert!(matches!(&joined[1].1, Out::Text(t) if t.contains("\"/a\"") && t.contains("\"/b\"")));
+        assert!(
+            matches!(&joined[1].1, Out::Text(t) if t.contains("\"/a\"") && t.contains("\"/b\""))
+        );
         let id_a = hub.channels().find(|c| c.topic == "/a").map(|c| c.id);
         let replay = hub.handle(Event::Subscribe {
             client: 9,
             subscriptions: vec![(3, id_a.unwrap_or(0))],
         });
         assert_eq!(data(&replay), vec![(9, 3, 10, b"a1".to_vec())]);
-        assert_eq!(data(&hub.handle(msg(4, 12, b"a2"))), vec![(9, 3, 12, b"a2".to_vec())]);
+        assert_eq!(
+            data(&hub.handle(msg(4, 12, b"a2"))),
+            vec![(9, 3, 12, b"a2".to_vec())]
+        );
         assert!(data(&hub.handle(msg(5, 13, b"b2"))).is_empty());
         hub.handle(Event::Unsubscribe {
             client: 9,

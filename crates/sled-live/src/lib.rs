@@ -265,7 +265,8 @@ mod tests {
         );
         let e = parse_addr("nowhere").err().map(|e| e.to_string());
         assert!(
-            e.as_deref().is_some_and(|e| e.starts_with("--live \"nowhere\": expected HOST:PORT")),
+            e.as_deref()
+                .is_some_and(|e| e.starts_with("--live \"nowhere\": expected HOST:PORT")),
             "{e:?}"
         );
     }

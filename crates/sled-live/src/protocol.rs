@@ -136,14 +136,11 @@ pub fn parse_text(text: &str) -> ClientOp {
             ClientOp::Subscribe(out)
         }
         "unsubscribe" => {
-            let ids = v
-                .get("subscriptionIds")
-                .and_then(Value::as_array)
-                .map(|a| {
-                    a.iter()
-                        .map(|x| x.as_u64().and_then(to_u32))
-                        .collect::<Option<Vec<u32>>>()
-                });
+            let ids = v.get("subscriptionIds").and_then(Value::as_array).map(|a| {
+                a.iter()
+                    .map(|x| x.as_u64().and_then(to_u32))
+                    .collect::<Option<Vec<u32>>>()
+            });
             match ids {
                 Some(Some(ids)) => ClientOp::Unsubscribe(ids),
                 _ => ClientOp::Refused("`unsubscribe` without 32-bit `subscriptionIds`".into()),
@@ -216,7 +213,10 @@ mod tests {
                 "{cmd} was not refused"
             );
         }
-        assert!(matches!(parse_binary(&[0x01, 0, 0, 0, 0]), ClientOp::Refused(_)));
+        assert!(matches!(
+            parse_binary(&[0x01, 0, 0, 0, 0]),
+            ClientOp::Refused(_)
+        ));
         assert!(matches!(parse_binary(&[0x02]), ClientOp::Refused(_)));
         assert!(matches!(parse_binary(&[]), ClientOp::Refused(_)));
     }

@@ -182,7 +182,11 @@ fn hub_loop(mut hub: Hub, rx: Receiver<HubMsg>, queue: usize, counters: &Counter
             // Dropping its sender tells the client thread to close the connection.
             if clients.remove(&client).is_some() {
                 counters.kicked.fetch_add(1, Ordering::Relaxed);
-                tracing::warn!(client, queue, "live view: a client too slow for the shot was disconnected");
+                tracing::warn!(
+                    client,
+                    queue,
+                    "live view: a client too slow for the shot was disconnected"
+                );
             }
             hub.handle(Event::Leave { client });
         }
@@ -225,7 +229,10 @@ fn accept_loop(
 /// The handshake's answer: the Foxglove subprotocol, or 400 for a client that does not
 /// offer it.
 #[allow(clippy::result_large_err)] // tungstenite's callback signature
-fn select_subprotocol(req: &Request, mut resp: Response) -> std::result::Result<Response, ErrorResponse> {
+fn select_subprotocol(
+    req: &Request,
+    mut resp: Response,
+) -> std::result::Result<Response, ErrorResponse> {
     let offered = req
         .headers()
         .get_all("Sec-WebSocket-Protocol")
@@ -332,7 +339,10 @@ fn serve(
             Ok(Message::Close(_)) => return "closed by the client".into(),
             Ok(_) => continue,
             Err(tungstenite::Error::Io(e))
-                if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) =>
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) =>
             {
                 continue;
             }

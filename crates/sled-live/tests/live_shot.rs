@@ -168,7 +168,11 @@ fn a_client_receives_the_shots_channels_as_the_record_holds_them() {
     }
     let total: usize = expected.values().map(Vec::len).sum();
     assert!(
-        expected.keys().filter(|t| t.starts_with("/measured/")).count() >= 2,
+        expected
+            .keys()
+            .filter(|t| t.starts_with("/measured/"))
+            .count()
+            >= 2,
         "{:?}",
         expected.keys()
     );

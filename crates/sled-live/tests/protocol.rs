@@ -14,7 +14,11 @@ use sled_live::{LiveOptions, LiveServer};
 use sled_record::{RecordTap, TapTopic};
 
 fn server() -> std::sync::Arc<LiveServer> {
-    LiveServer::start(SocketAddr::from(([127, 0, 0, 1], 0)), LiveOptions::default()).unwrap()
+    LiveServer::start(
+        SocketAddr::from(([127, 0, 0, 1], 0)),
+        LiveOptions::default(),
+    )
+    .unwrap()
 }
 
 const PROTO_SCHEMA: &[u8] = &[0x0a, 0x05, b'x', b'.', b'p', b'r', b'o'];

@@ -108,8 +108,7 @@ pub(crate) use outln;
 /// `--live [ADDR]`: starts the live view (`sled_live`) and says on stderr
 /// where Foxglove finds it (with port 0, the port the OS chose).
 pub fn live_view(addr: &str) -> Result<std::sync::Arc<sled_live::LiveServer>> {
-    let server =
-        sled_live::LiveServer::start(sled_live::parse_addr(addr)?, Default::default())?;
+    let server = sled_live::LiveServer::start(sled_live::parse_addr(addr)?, Default::default())?;
     eprintln!(
         "live view: {} (Foxglove: Open connection > Foxglove WebSocket; publish-only)",
         server.url()
