@@ -137,6 +137,11 @@ fn a_client_receives_the_shots_channels_as_the_record_holds_them() {
         yes: true,
         record_id: Some("live".into()),
         live: Some(server.clone() as sled_record::SharedTap),
+        // A small corridor, so its topics (the layout plots them) are in the record too.
+        corridor: Some(sled_host::corridor::CorridorOptions {
+            samples: 2,
+            seed: 1,
+        }),
         ..RunOptions::default()
     };
     let r = run_shot_cosim(&plan(), &opts, &mut world(), &mut Quiet).unwrap();
