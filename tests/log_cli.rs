@@ -610,33 +610,7 @@ mod postgres {
 /// test command (see sled-catalog's test of the same name).
 #[test]
 fn the_postgres_tests_pass_on_a_throwaway_server() {
-    if std::env::var_os("SLEDCTL_TEST_POSTGRES").is_some() {
-        return; // inside scripts/pg-test already: the postgres:: tests run themselves
-    }
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/pg-test");
-    let exe = std::env::current_exe().unwrap();
-    let out = std::process::Command::new(&script)
-        .arg(&exe)
-        .args(["postgres::", "--test-threads", "2"])
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
-    let so = String::from_utf8_lossy(&out.stdout);
-    let se = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.success(),
-        "{} failed ({}):\n--- stdout\n{so}\n--- stderr\n{se}",
-        script.display(),
-        out.status
-    );
-    if se.contains("the PostgreSQL tests are SKIPPED") {
-        eprintln!("{se}");
-        return;
-    }
-    assert!(
-        so.contains("test result: ok. 2 passed; 0 failed"),
-        "{so}\n{se}"
-    );
-    assert!(!se.contains("SKIPPED"), "{se}");
+    sled_testkit::run_postgres_tests_of_this_binary(2);
 }
 
 /// The ISO-MME folder read by `pyisomme`, an independent reader: each

@@ -445,33 +445,5 @@ mod postgres {
 /// the tests were skipped.
 #[test]
 fn the_postgres_tests_pass_on_a_throwaway_server() {
-    if std::env::var_os("SLEDCTL_TEST_POSTGRES").is_some() {
-        return; // inside scripts/pg-test already: the postgres:: tests run themselves
-    }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let script = root.join("scripts/pg-test");
-    let exe = std::env::current_exe().unwrap();
-    let out = std::process::Command::new(&script)
-        .arg(&exe)
-        .args(["postgres::", "--test-threads", "2"])
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.success(),
-        "{} failed ({}):\n--- stdout\n{stdout}\n--- stderr\n{stderr}",
-        script.display(),
-        out.status
-    );
-    if stderr.contains("the PostgreSQL tests are SKIPPED") {
-        eprintln!("{stderr}");
-        return;
-    }
-    // libtest's summary: every postgres:: test ran, and none skipped itself.
-    assert!(
-        stdout.contains("test result: ok. 4 passed; 0 failed"),
-        "{stdout}\n{stderr}"
-    );
-    assert!(!stderr.contains("SKIPPED"), "{stderr}");
+    sled_testkit::run_postgres_tests_of_this_binary(4);
 }

@@ -280,3 +280,41 @@ pub fn error_chain_text(e: &dyn std::error::Error) -> String {
     }
     text
 }
+
+/// Runs this test binary's `postgres::` tests against a real PostgreSQL from
+/// the README's test command: `scripts/pg-test` (Debian's `postgresql`,
+/// installed if missing and possible) starts a throwaway cluster, runs the
+/// binary with `SLEDCTL_TEST_POSTGRES` set, and removes the cluster. Asserts
+/// that exactly `expected` tests passed; where PostgreSQL cannot be
+/// installed the script says the tests were SKIPPED, and so does this. Does
+/// nothing when already inside the script (the `postgres::` tests run there).
+pub fn run_postgres_tests_of_this_binary(expected: usize) {
+    if std::env::var_os("SLEDCTL_TEST_POSTGRES").is_some() {
+        return;
+    }
+    let script = workspace_root().join("scripts/pg-test");
+    let exe = std::env::current_exe().unwrap();
+    let out = Command::new(&script)
+        .arg(&exe)
+        .args(["postgres::", "--test-threads", "2"])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "{} failed ({}):\n--- stdout\n{stdout}\n--- stderr\n{stderr}",
+        script.display(),
+        out.status
+    );
+    if stderr.contains("the PostgreSQL tests are SKIPPED") {
+        eprintln!("{stderr}");
+        return;
+    }
+    // libtest's summary: every postgres:: test ran, and none skipped itself.
+    assert!(
+        stdout.contains(&format!("test result: ok. {expected} passed; 0 failed")),
+        "{stdout}\n{stderr}"
+    );
+    assert!(!stderr.contains("SKIPPED"), "{stderr}");
+}
