@@ -13,6 +13,7 @@ mod common;
 
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
+use std::path::Path;
 use std::sync::mpsc;
 
 use common::{Got, connect, next, next_op, send};
@@ -20,33 +21,19 @@ use serde_json::{Value, json};
 use sled_can::vbus::BusConfig;
 use sled_config::builtin;
 use sled_host::cosim::CoSim;
-use sled_host::plan::{Plan, PlanRequest, Source};
+use sled_host::plan::Plan;
 use sled_host::runner::{Outcome, Quiet, RunOptions, run_shot_cosim};
+use sled_host::setup;
 use sled_live::{LiveOptions, LiveServer};
 use sled_mock::config::TestSeat;
 use sled_mock::runner::SimRig;
 use sled_mock::{MockConfig, Overrides};
 
+/// The standard test on the shipped mock rig, planned as `sledctl demo`
+/// plans it.
 fn plan() -> Plan {
-    Plan::build(PlanRequest {
-        rig: builtin::mock_rig().unwrap(),
-        rig_source: Source {
-            name: "mock".into(),
-            text: String::new(),
-        },
-        test: builtin::standard_test().unwrap(),
-        test_source: Source {
-            name: "standard".into(),
-            text: String::new(),
-        },
-        seat: builtin::seat_preset("B").unwrap(),
-        seat_source: None,
-        rule: None,
-        pulse: builtin::catalog().unwrap().resolve("fig17:3").unwrap(),
-        learned: None,
-        arm_window_s: None,
-    })
-    .unwrap()
+    let loaded = setup::load_shot(Path::new("mock"), Path::new("standard")).unwrap();
+    setup::plan(&loaded, None, None, None).unwrap()
 }
 
 fn world() -> CoSim {
