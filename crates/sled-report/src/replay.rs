@@ -216,11 +216,7 @@ pub fn replay(
         .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.max(d))));
 
     let corridor_summary = report.corridor.as_ref().map(|m| CorridorSummary {
-        pulse: if corridor.is_some() {
-            "measured".into()
-        } else {
-            "command".into()
-        },
+        pulse: m.pulse.clone(),
         samples: m.samples,
         seed: m.seed,
         failed: m.failed,
